@@ -1,9 +1,9 @@
 """SciPy baseline: the same equations as bench/baseline.c (MODEL.md) as a NumPy right-hand
 side, integrated by scipy.integrate.solve_ivp (RK45, default tolerances) over one crossing.
 
-Only the integration is timed; the reported forces are computed afterwards at the solver's
-accepted steps, for a loose sanity check against the RK4 peaks (RK45 at rtol 1e-3 is not
-expected to agree to 1e-6).
+Only the integration is timed. The reported forces are computed afterwards on the RK4 time
+grid from the solver's dense output, so that its peaks are sampled as finely as the RK4 ones
+and their difference measures accuracy, not sampling.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ class ScipyRun:
     seconds: float
     nfev: int
     n_steps: int          # accepted RK45 steps
-    peaks: dict[str, tuple[float, float]]   # name -> (max, min) at the accepted steps
+    peaks: dict[str, tuple[float, float]]   # name -> (max, min) on the RK4 grid
 
 
 class HalfCarBeam:
@@ -101,15 +101,20 @@ class HalfCarBeam:
                 "w_mid": float(self.phi_mid @ eta)}
 
 
-def crossing(values: dict[str, float], modes: int, v: float) -> ScipyRun:
-    """One crossing from rest with solve_ivp(RK45), default rtol/atol."""
+def crossing(values: dict[str, float], modes: int, v: float, dt: float,
+             tolerances: dict[str, float] | None = None) -> ScipyRun:
+    """One crossing from rest with solve_ivp(RK45): default rtol/atol unless `tolerances`
+    gives them; peaks sampled every `dt` (s), as the RK4 run's."""
     system = HalfCarBeam(values, modes, v)
     x0 = np.zeros(2 * (6 + modes))
+    # the RK4 run's steps: round(t_end / dt) of them, so it may end up to dt/2 past t_end
+    grid = dt * np.arange(round(system.t_end / dt) + 1)
     start = time.perf_counter()
-    sol = solve_ivp(system.rhs, (0.0, system.t_end), x0, method="RK45")
+    sol = solve_ivp(system.rhs, (0.0, grid[-1]), x0, method="RK45", dense_output=True,
+                    **(tolerances or {}))
     seconds = time.perf_counter() - start
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
-    rows = [system.outputs(t, x) for t, x in zip(sol.t, sol.y.T, strict=True)]
+    rows = [system.outputs(t, x) for t, x in zip(grid, sol.sol(grid).T, strict=True)]
     peaks = {name: (max(r[name] for r in rows), min(r[name] for r in rows)) for name in rows[0]}
     return ScipyRun(v, system.t_end, seconds, int(sol.nfev), len(sol.t) - 1, peaks)

@@ -32,6 +32,10 @@ ROOT = Path(__file__).resolve().parent.parent
 DT = {4: 1e-3, 20: 1e-3, 100: 1e-4}
 EXPECTED_STEPS_1MS = 213_524           # the paper's sweep at dt 1 ms (the brief's count)
 SCIPY_SPEED = 36.0                     # m/s, the one crossing SciPy integrates
+# For the record beside the default-tolerance baseline: SciPy asked for the accuracy RK4 at
+# dt 1 ms has (peaks to about 1e-7), at the mode counts where that finishes in seconds.
+SCIPY_TIGHT = {"rtol": 1e-8, "atol": 1e-10}
+SCIPY_TIGHT_MODES = (4, 20)
 DERIVE_MODES = (4, 20, 50, 100)
 VBI = ROOT / ".venv" / "bin" / "vbi"
 
@@ -119,21 +123,25 @@ def bench_sweeps(modes: int, baseline: agree.Baseline, repeat: int) -> dict:
                              for j, name in enumerate(agree.PEAKS)}}
 
 
-def bench_scipy(modes: int, row: dict) -> dict:
-    """One SciPy crossing at SCIPY_SPEED, scaled to the sweep by simulated duration."""
+def bench_scipy(modes: int, row: dict, baseline: agree.Baseline,
+                tolerances: dict[str, float] | None = None) -> dict:
+    """One SciPy crossing at SCIPY_SPEED, scaled to the sweep by simulated duration, and how
+    far its peaks are from the RK4 ones."""
     model = model_for("half6", modes)
     values = agree.default_values(model)
-    runs = [baseline_scipy.crossing(values, modes, SCIPY_SPEED)
+    runs = [baseline_scipy.crossing(values, modes, SCIPY_SPEED, dt_for(modes), tolerances)
             for _ in range(3 if modes <= 20 else 1)]
     run = min(runs, key=lambda r: r.seconds)
     durations = [(values["L"] + values["a1"] + values["a2"]) / v for v in agree.SWEEP_SPEEDS]
     scale = sum(durations) / run.t_end
     estimate = run.seconds * scale
-    return {"v": SCIPY_SPEED, "t_end": run.t_end, "seconds": run.seconds, "nfev": run.nfev,
-            "rk45_steps": run.n_steps, "scale": scale, "sweep_estimate_s": estimate,
+    peaks = {k: list(map(float, v)) for k, v in run.peaks.items()}
+    return {"v": SCIPY_SPEED, "tolerances": tolerances or "default", "t_end": run.t_end,
+            "seconds": run.seconds, "nfev": run.nfev, "rk45_steps": run.n_steps,
+            "scale": scale, "sweep_estimate_s": estimate,
             "project_speedup": estimate / row["project_s"],
-            "us_per_rhs_eval": run.seconds / run.nfev * 1e6,
-            "peaks": {k: list(map(float, v)) for k, v in run.peaks.items()}}
+            "us_per_rhs_eval": run.seconds / run.nfev * 1e6, "peaks": peaks,
+            "peak_deviation_from_rk4": scipy_deviation(peaks, modes, baseline)}
 
 
 def scipy_deviation(scipy_peaks: dict, modes: int, baseline: agree.Baseline) -> float:
@@ -255,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = json.loads(args.out.read_text()) if args.out.exists() else {}
 
     report = {"machine": machine(), "work": "half6, smooth road, v = 2..70 m/s step 2",
-              "sweeps": [], "scipy": {}}
+              "sweeps": [], "scipy": {}, "scipy_tight": {}}
     say(f"bench: {report['machine']['cpu']}, {report['machine']['cores']} cores, "
         f"{report['machine']['date']}, load average "
         f"{report['machine']['load_average_at_start'][0]:.2f}")
@@ -271,11 +279,12 @@ def main(argv: list[str] | None = None) -> int:
                 continue
             say(f"  agree (max rel {row['max_rel_diff']:.1e}); project {row['project_s']:.3f} s, "
                 f"jobs=2 {row['project_jobs2_s']:.3f} s, baseline C {row['baseline_c_s']:.3f} s")
-            scipy_row = bench_scipy(n, row)
-            scipy_row["peak_deviation_from_rk4"] = scipy_deviation(scipy_row["peaks"], n,
-                                                                   baseline)
-            report["scipy"][str(n)] = scipy_row
+            scipy_row = report["scipy"][str(n)] = bench_scipy(n, row, baseline)
             say(f"  scipy one crossing {scipy_row['seconds']:.3f} s x {scipy_row['scale']:.1f}")
+            if n in SCIPY_TIGHT_MODES:
+                tight = report["scipy_tight"][str(n)] = bench_scipy(n, row, baseline,
+                                                                    SCIPY_TIGHT)
+                say(f"  scipy at rtol {SCIPY_TIGHT['rtol']:g}: {tight['seconds']:.3f} s")
     say("vbi sweep (process) ...")
     report["cli"] = bench_cli(args.cli_repeat)
     if args.derive != "skip":
@@ -316,6 +325,9 @@ def targets(report: dict) -> list[dict]:
     for n, s in report["scipy"].items():
         add(f">= 200x faster than SciPy RK45 (n={n})", s["project_speedup"] >= 200,
             f"{s['project_speedup']:.0f}x")
+    for n, s in report.get("scipy_tight", {}).items():
+        add(f"(record) vs SciPy RK45 at rtol {s['tolerances']['rtol']:g} (n={n})", None,
+            f"{s['project_speedup']:.0f}x; peaks {s['peak_deviation_from_rk4']:.0e} from RK4")
     cli = report["cli"]
     add("whole `vbi sweep` n=4 under 2 s", cli["seconds_median"] < 2.0,
         f"{cli['seconds_median']:.2f} s median")
@@ -360,11 +372,15 @@ def table(report: dict) -> str:
         lines.append("SciPy~: solve_ivp RK45 (default rtol/atol) on one crossing at "
                      f"{SCIPY_SPEED:g} m/s, x (sum of t_end over the sweep / t_end at "
                      f"{SCIPY_SPEED:g} m/s)")
-        for n, s in report["scipy"].items():
-            lines.append(f"  n={n}: {s['seconds']:.3f} s, {s['rk45_steps']} steps, "
-                         f"{s['nfev']} evals ({s['us_per_rhs_eval']:.1f} us/eval), x "
-                         f"{s['scale']:.2f}; peaks deviate {s['peak_deviation_from_rk4']:.1e} "
-                         "rel from RK4")
+        runs = [("", report["scipy"]), (f" at rtol {SCIPY_TIGHT['rtol']:g}, atol "
+                                        f"{SCIPY_TIGHT['atol']:g}", report["scipy_tight"])]
+        for label, rows in runs:
+            for n, s in rows.items():
+                lines.append(f"  n={n}{label}: {s['seconds']:.3f} s, {s['rk45_steps']} steps, "
+                             f"{s['nfev']} evals ({s['us_per_rhs_eval']:.1f} us/eval), x "
+                             f"{s['scale']:.2f}; peaks deviate "
+                             f"{s['peak_deviation_from_rk4']:.1e} rel from RK4; project "
+                             f"{s['project_speedup']:.0f}x faster")
     cli = report["cli"]
     lines.append(f"{cli['command']}: median {cli['seconds_median']:.2f} s, min "
                  f"{cli['seconds_min']:.2f} s (separate processes: python start "

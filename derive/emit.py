@@ -3,10 +3,13 @@ and serialized functions. Seven functions are emitted per model:
 
 - `vbi_f(t, x, r, p) -> x'`, the state derivative, `x = [q, q']`;
 - `vbi_out(t, x, r, p) -> y`, the reported quantities;
-- `vbi_pre(p) -> k`, every subexpression that depends on the parameters alone, and
-  `vbi_fk(t, x, r, p, k) -> x'`, `vbi_fyk(t, x, r, p, k) -> (x', y)`: the same as `vbi_f`
-  and both together, with `k` computed once per run instead of at every evaluation (the
-  divisions by masses, the modal stiffnesses, the static loads);
+- `vbi_pre(p) -> k`, every subexpression that depends on the parameters alone (the
+  reciprocal masses, the modal stiffnesses, the static loads), computed once per run;
+- `vbi_time(t, p, k) -> g`, every further subexpression that depends on time alone (the
+  mode shapes at the axles, the on-bridge switches), computed once per distinct time: the
+  two middle RK4 stages share theirs, and the last stage's serves the next step;
+- `vbi_fg(t, x, r, p, k, g) -> x'` and `vbi_fyg(t, x, r, p, k, g) -> (x', y)`: the same as
+  `vbi_f`, and both together, from those;
 - `vbi_const(p) -> c`, the static loads and forces and the contact offsets;
 - `vbi_mats(t, r, p) -> (M, C, K, F)`, the matrices of `M q'' + C q' + K q = F`
   (serialized only: the time loop does not need them).
@@ -45,7 +48,9 @@ class Emitted:
 class _Converter:
     """Memoized SymPy -> SX translation: a shared subtree is translated once.
 
-    Looked up first by identity, since comparing equal SymPy trees walks them whole."""
+    Looked up first by identity, since comparing equal SymPy trees walks them whole. Sums and
+    products are folded parameter-only operands first, then time-only ones, then the rest, so
+    that `emit` hoists each of the first two groups as one piece."""
 
     def __init__(self, leaves: dict[sp.Basic, ca.SX], system: System, road: dict[str, ca.SX]):
         self.memo: dict[sp.Basic, ca.SX] = dict(leaves)
@@ -53,6 +58,26 @@ class _Converter:
         self.system = system
         self.road = road
         self.shapes: dict[str, tuple[list[ca.SX], list[ca.SX]]] = {}
+        self.parameters = set(system.params.values())
+        self.timed = {sp.Symbol("t"), *system.positions.values()}
+        self.levels: dict[int, tuple[sp.Basic, int]] = {}
+        self.inverses: dict[sp.Basic, ca.SX] = {}
+        self.collected: dict[tuple, ca.SX] = {}
+
+    def level(self, e: sp.Basic) -> int:
+        """0: numbers and parameters alone; 1: time too (the axle positions); 2: the state or
+        the road."""
+        known = self.levels.get(id(e))
+        if known is not None:
+            return known[1]
+        if e.is_Symbol:
+            found = 0 if e in self.parameters else 1 if e in self.timed else 2
+        elif isinstance(e, Road | RoadSlope):
+            found = 2
+        else:
+            found = max((self.level(a) for a in e.args), default=0)
+        self.levels[id(e)] = (e, found)
+        return found
 
     def __call__(self, expr: sp.Basic) -> ca.SX:
         known = self.seen.get(id(expr))
@@ -70,15 +95,15 @@ class _Converter:
         if e is sp.pi:
             return ca.SX(ca.pi)
         if e.is_Add:
-            return _balanced(ca.plus, [self(a) for a in e.args])
+            return self._sum(e.args)
         if e.is_Mul:
-            return _balanced(ca.times, [self(a) for a in e.args])
+            return self._grouped(ca.times, e.args)
         if e.is_Pow:
             base, exp = e.args
             if exp == sp.Rational(1, 2):
                 return ca.sqrt(self(base))
             if exp.is_Integer and exp < 0:
-                return 1 / self(base ** -exp)
+                return self._reciprocal(base ** -exp)
             return ca.constpow(self(base), self(exp))
         if isinstance(e, sp.sin):
             return ca.sin(self(e.args[0]))
@@ -95,20 +120,76 @@ class _Converter:
             return self.road[f"{prefix}_{e.args[0].name.removeprefix('xi_')}"]
         raise TypeError(f"cannot emit {type(e).__name__}: {e}")
 
+    def _grouped(self, op, args: tuple[sp.Basic, ...]) -> ca.SX:
+        groups: list[list[ca.SX]] = [[], [], []]
+        for a in args:
+            groups[self.level(a)].append(self(a))
+        return _levels(op, groups)
+
+    def _sum(self, terms: tuple[sp.Basic, ...]) -> ca.SX:
+        """A sum in which the terms sharing their time-only factors are collected under them:
+        `phi_i (H (k_t A + c_t B))`, not `(k_t H phi_i) A + (c_t H phi_i) B`. The inner
+        product, without the mode shape, is the same node for every mode, so each mode and
+        contact costs one product at every evaluation."""
+        groups: list[list[ca.SX]] = [[], [], []]
+        shared: dict[tuple[sp.Basic, ...], list[sp.Basic]] = {}
+        for a in terms:
+            found = self.level(a)
+            timed = tuple(f for f in a.args if self.level(f) == 1) if a.is_Mul else ()
+            if found == 2 and timed:
+                shared.setdefault(timed, []).append(a)
+            else:
+                groups[found].append(self(a))
+        for timed, members in shared.items():
+            shapes = tuple(f for f in timed if isinstance(f, ModeShape | ModeSlope))
+            inner = tuple(f for f in timed if f not in shapes)
+            rest = tuple(tuple(f for f in m.args if self.level(f) != 1) for m in members)
+            if (inner, rest) not in self.collected:
+                total = _balanced(ca.plus, [self._grouped(ca.times, r) for r in rest])
+                self.collected[inner, rest] = (self._grouped(ca.times, inner) * total
+                                               if inner else total)
+            node = self.collected[inner, rest]
+            groups[2].append(self._grouped(ca.times, shapes) * node if shapes else node)
+        return _levels(ca.plus, groups)
+
+    def _reciprocal(self, e: sp.Expr) -> ca.SX:
+        """`1/e`; a placeholder symbol when `e` holds parameters alone. CasADi folds `a * (1/m)`
+        into `a / m`, which would keep a division in every evaluation; the placeholder keeps
+        the product, and its value `1/m` is computed once per run (see `inverses`)."""
+        if self.level(e):
+            return 1 / self(e)
+        if e not in self.inverses:
+            self.inverses[e] = ca.SX.sym(f"inv_{len(self.inverses)}")
+        return self.inverses[e]
+
+    def inverse_values(self) -> tuple[ca.SX, ca.SX]:
+        """The reciprocal placeholders and their values in the parameters."""
+        return (ca.vertcat(*self.inverses.values()),
+                ca.vertcat(*[1 / self(e) for e in self.inverses]))
+
     def _shapes(self, xi: sp.Symbol) -> tuple[list[ca.SX], list[ca.SX]]:
         """`phi_i(xi)` and `phi_i'(xi)` for every mode from one sin/cos pair (Chebyshev)."""
         if xi not in self.shapes:
-            angle = self(sp.pi * xi / L)
+            wave = self(sp.pi / L)
+            angle = wave * self(xi)
             s1, c1 = ca.sin(angle), ca.cos(angle)
             sines, cosines = [ca.SX(0), s1], [ca.SX(1), c1]
             for _ in range(2, self.system.modes + 1):
                 sines.append(2 * c1 * sines[-1] - sines[-2])
                 cosines.append(2 * c1 * cosines[-1] - cosines[-2])
             scale = self(sp.sqrt(2 / L))
-            wave = self(sp.pi / L)
             self.shapes[xi] = ([scale * s for s in sines[1:]],
                                [scale * (i * wave) * c for i, c in enumerate(cosines[1:], 1)])
         return self.shapes[xi]
+
+
+def _levels(op, groups: list[list[ca.SX]]) -> ca.SX:
+    """Each non-empty group folded, then the groups in order."""
+    folded = [_balanced(op, g) for g in groups if g]
+    result = folded[0]
+    for part in folded[1:]:
+        result = op(result, part)
+    return result
 
 
 def _balanced(op, items: list[ca.SX]) -> ca.SX:
@@ -140,6 +221,7 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: dict[str, sp.Expr],
     for name, expr in statics.items():
         if name.startswith("f_c"):
             convert.memo[sp.Symbol(name)] = convert(expr)
+            convert.parameters.add(sp.Symbol(name))
     v, x0 = system.symbol("v"), system.symbol("x0")
     offsets = {f"offset_{k.name}": k.offset for k in system.vehicle.contacts}
     for k in system.vehicle.contacts:
@@ -150,22 +232,37 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: dict[str, sp.Expr],
     constants = {**statics, **offsets}
     const = ca.vertcat(*[convert(e) for e in constants.values()])
     residual = ca.vertcat(*[convert(e.lhs - e.rhs) for e in eqs])
+    inverses, inverse_values = convert.inverse_values()
+
+    def plain(expr: ca.SX) -> ca.SX:
+        """`expr` with the reciprocal placeholders replaced by their values."""
+        return ca.substitute(expr, inverses, inverse_values) if inverses.numel() else expr
+
+    xdot_f, y_f, const, residual = (plain(e) for e in (xdot, y, const, residual))
     q, dq = x[:n], x[n:]
     zero = {"x": ca.DM.zeros(2 * n), "a": ca.DM.zeros(n)}
     at_rest = ca.substitute([residual], [x, a], [zero["x"], zero["a"]])[0]
     mats = [ca.jacobian(residual, a), ca.jacobian(residual, dq), ca.jacobian(residual, q),
             -at_rest]
+    # Parameter-only pieces first (the reciprocals among them), then time-only ones.
+    (xdot_k, y_k), pieces, values = ca.extract_parametric([xdot, y], ca.vertcat(p, inverses))
+    k = ca.vertcat(*pieces, inverses)
+    k_values = plain(ca.vertcat(*values, inverses))
+    (xdot_g, y_g), pieces_g, values_g = ca.extract_parametric([xdot_k, y_k],
+                                                              ca.vertcat(t, p, k))
+    g = ca.vertcat(*pieces_g)
     opts = FUNCTION_OPTIONS
-    (xdot_k, y_k), pieces, values = ca.extract_parametric([xdot, y], p)
-    k = ca.vertcat(*pieces)
-    inputs_k, names_k = [t, x, r, p, k], ["t", "x", "r", "p", "k"]
+    inputs_g, names_g = [t, x, r, p, k, g], ["t", "x", "r", "p", "k", "g"]
     functions = {
-        "vbi_f": ca.Function("vbi_f", [t, x, r, p], [xdot], ["t", "x", "r", "p"], ["xdot"], opts),
-        "vbi_out": ca.Function("vbi_out", [t, x, r, p], [y], ["t", "x", "r", "p"], ["y"], opts),
-        "vbi_pre": ca.Function("vbi_pre", [p], [ca.vertcat(*values)], ["p"], ["k"], opts),
-        "vbi_fk": ca.Function("vbi_fk", inputs_k, [xdot_k], names_k, ["xdot"], opts),
+        "vbi_f": ca.Function("vbi_f", [t, x, r, p], [xdot_f], ["t", "x", "r", "p"], ["xdot"],
+                             opts),
+        "vbi_out": ca.Function("vbi_out", [t, x, r, p], [y_f], ["t", "x", "r", "p"], ["y"], opts),
+        "vbi_pre": ca.Function("vbi_pre", [p], [k_values], ["p"], ["k"], opts),
+        "vbi_time": ca.Function("vbi_time", [t, p, k], [ca.vertcat(*values_g)], ["t", "p", "k"],
+                                ["g"], opts),
+        "vbi_fg": ca.Function("vbi_fg", inputs_g, [xdot_g], names_g, ["xdot"], opts),
         # Both at once, sharing their subexpressions: the first RK4 stage of every step.
-        "vbi_fyk": ca.Function("vbi_fyk", inputs_k, [xdot_k, y_k], names_k, ["xdot", "y"],
+        "vbi_fyg": ca.Function("vbi_fyg", inputs_g, [xdot_g, y_g], names_g, ["xdot", "y"],
                                opts),
         "vbi_const": ca.Function("vbi_const", [p], [const], ["p"], ["c"], opts),
         "vbi_mats": ca.Function("vbi_mats", [t, r, p],
@@ -177,7 +274,7 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: dict[str, sp.Expr],
 
 
 # The matrices are dense in the modes; the time loop never needs them, so they stay out of C.
-IN_C = ("vbi_f", "vbi_out", "vbi_const", "vbi_pre", "vbi_fk", "vbi_fyk")
+IN_C = ("vbi_f", "vbi_out", "vbi_const", "vbi_pre", "vbi_time", "vbi_fg", "vbi_fyg")
 
 
 def write(emitted: Emitted, folder: Path) -> dict[str, int]:

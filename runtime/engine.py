@@ -44,11 +44,11 @@ def rk4(rate, t: float, h: float, x: np.ndarray, k1: np.ndarray) -> np.ndarray:
     return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def advance(rate, t: float, dt: float, x: np.ndarray, k1: np.ndarray,
+def advance(rate, t: float, end: float, dt: float, x: np.ndarray, k1: np.ndarray,
             events: tuple[float, ...]) -> np.ndarray:
-    """From `t` to `t + dt`, split around every event inside as `rk4.c` does: a bridging
+    """From `t` to `end`, split around every event inside as `rk4.c` does: a bridging
     substep of 1e-6 dt across each jump of the state derivative."""
-    end, gap, at = t + dt, 1e-6 * dt, t
+    gap, at = 1e-6 * dt, t
     cuts = []
     for e in events:
         lo, hi = max(at, e - gap), min(end, e + gap)
@@ -89,7 +89,7 @@ def integrate(model: Model, p: np.ndarray, dt: float, n_steps: int,
     states[0], outputs[0] = x, report(0.0, x)
     for step in range(1, n_steps + 1):
         t = (step - 1) * dt
-        x = advance(rate, t, dt, x, rate(t, x), events)
+        x = advance(rate, t, step * dt, dt, x, rate(t, x), events)
         bad = ~np.isfinite(x)
         if bad.any():
             raise NonFiniteStateError(step * dt, model.state[int(np.argmax(bad))])

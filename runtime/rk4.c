@@ -1,10 +1,12 @@
 /* Fixed-step classical Runge-Kutta over an emitted model (generated/<model>/model.c).
  *
  * Compiled with model.c into one shared library by runtime/native.py. The whole time loop
- * runs here. vbi_pre computes once what depends on the parameters alone; then the first
- * stage of each step calls vbi_fyk, which gives the reported quantities at the step's start
- * together with the state derivative, and the other three call vbi_fk. The series or the
- * running peaks of the reported quantities are kept. Units are SI.
+ * runs here. vbi_pre computes once what depends on the parameters alone, and vbi_time, with
+ * the road inputs, what depends on time alone, once per distinct time: the two middle
+ * stages of a step share a time, and a step's last stage ends where the next step starts.
+ * The first stage of each step calls vbi_fyg, which gives the reported quantities at the
+ * step's start together with the state derivative; the other three call vbi_fg. The series
+ * or the running peaks of the reported quantities are kept. Units are SI.
  *
  * A wheel rolling onto or off the bridge switches its coupling at once, so the state
  * derivative jumps there. A step holding such an event is split at it, with a bridging
@@ -45,8 +47,9 @@ typedef struct {
 enum { OK = 0, NOT_FINITE = 1, NO_MEMORY = 2, MODEL_FAILED = 3 };
 
 typedef struct {
-    long n_x, n_r, n_y, n_c, n_k, n_pre; /* state, road inputs, outputs, constants, contacts,
-                                          * parameter-only subexpressions */
+    long n_x, n_r, n_y, n_c, n_k, n_pre, n_g; /* state, road inputs, outputs, constants,
+                                               * contacts, parameter-only and time-only
+                                               * subexpressions */
     const casadi_real **arg;
     casadi_real **res;
     casadi_int *iw;
@@ -54,6 +57,8 @@ typedef struct {
     double *constants;                /* vbi_const: static forces, then the contact offsets */
     double *offsets;                  /* contact offsets from the centre of mass (m) */
     double *pre;                      /* vbi_pre: the parameter-only subexpressions */
+    double *g;                        /* vbi_time at g_time, with the road inputs r */
+    double g_time;
     double *k1, *k2, *k3, *k4, *tmp, *r, *y;
 } workspace;
 
@@ -68,21 +73,23 @@ static void grow(casadi_int *into, casadi_int a, casadi_int r, casadi_int i, cas
 
 static int open_workspace(workspace *ws) {
     casadi_int size[4] = {0, 0, 0, 0}, a, r, i, w;
-    vbi_fyk_work(&a, &r, &i, &w);   grow(size, a, r, i, w);
-    vbi_fk_work(&a, &r, &i, &w);    grow(size, a, r, i, w);
+    vbi_fyg_work(&a, &r, &i, &w);   grow(size, a, r, i, w);
+    vbi_fg_work(&a, &r, &i, &w);    grow(size, a, r, i, w);
+    vbi_time_work(&a, &r, &i, &w);  grow(size, a, r, i, w);
     vbi_pre_work(&a, &r, &i, &w);   grow(size, a, r, i, w);
     vbi_const_work(&a, &r, &i, &w); grow(size, a, r, i, w);
-    ws->n_x = rows(vbi_fk_sparsity_in(1));
-    ws->n_r = rows(vbi_fk_sparsity_in(2));
-    ws->n_y = rows(vbi_fyk_sparsity_out(1));
+    ws->n_x = rows(vbi_fg_sparsity_in(1));
+    ws->n_r = rows(vbi_fg_sparsity_in(2));
+    ws->n_y = rows(vbi_fyg_sparsity_out(1));
     ws->n_pre = rows(vbi_pre_sparsity_out(0));
+    ws->n_g = rows(vbi_time_sparsity_out(0));
     ws->n_c = rows(vbi_const_sparsity_out(0));
     ws->n_k = ws->n_r / 2;
     ws->arg = malloc(sizeof(*ws->arg) * (size_t)size[0]);
     ws->res = malloc(sizeof(*ws->res) * (size_t)size[1]);
     ws->iw = malloc(sizeof(*ws->iw) * (size_t)(size[2] + 1));
     ws->w = malloc(sizeof(*ws->w) * (size_t)(size[3] + 1));
-    size_t n = (size_t)(5 * ws->n_x + ws->n_r + ws->n_y + ws->n_c + ws->n_pre + 1);
+    size_t n = (size_t)(5 * ws->n_x + ws->n_r + ws->n_y + ws->n_c + ws->n_pre + ws->n_g + 1);
     ws->k1 = calloc(n, sizeof(double));
     if (!ws->arg || !ws->res || !ws->iw || !ws->w || !ws->k1) return NO_MEMORY;
     ws->k2 = ws->k1 + ws->n_x;
@@ -94,6 +101,8 @@ static int open_workspace(workspace *ws) {
     ws->constants = ws->y + ws->n_y;
     ws->offsets = ws->constants + (ws->n_c - ws->n_k);
     ws->pre = ws->constants + ws->n_c;
+    ws->g = ws->pre + ws->n_pre;
+    ws->g_time = NAN;
     return OK;
 }
 
@@ -129,19 +138,34 @@ static void road_inputs(const vbi_run *run, const workspace *ws, double t) {
         road_at(&run->road, centre + ws->offsets[k], &ws->r[2 * k], &ws->r[2 * k + 1]);
 }
 
+/* The road inputs and vbi_time at t, unless they are already there. */
+static int at_time(const vbi_run *run, workspace *ws, double t) {
+    if (t == ws->g_time) return OK;
+    road_inputs(run, ws, t);
+    ws->arg[0] = &t;
+    ws->arg[1] = run->p;
+    ws->arg[2] = ws->pre;
+    ws->res[0] = ws->g;
+    ws->g_time = NAN;
+    if (vbi_time(ws->arg, ws->res, ws->iw, ws->w, 0)) return MODEL_FAILED;
+    ws->g_time = t;
+    return OK;
+}
+
 /* x' at (t, x) into dx and, when y is not NULL, the reported quantities into y. */
 static int evaluate(const vbi_run *run, workspace *ws, double t, const double *x, double *dx,
                     double *y) {
-    road_inputs(run, ws, t);
+    if (at_time(run, ws, t)) return MODEL_FAILED;
     ws->arg[0] = &t;
     ws->arg[1] = x;
     ws->arg[2] = ws->r;
     ws->arg[3] = run->p;
     ws->arg[4] = ws->pre;
+    ws->arg[5] = ws->g;
     ws->res[0] = dx;
     ws->res[1] = y;
-    int failed = y ? vbi_fyk(ws->arg, ws->res, ws->iw, ws->w, 0)
-                   : vbi_fk(ws->arg, ws->res, ws->iw, ws->w, 0);
+    int failed = y ? vbi_fyg(ws->arg, ws->res, ws->iw, ws->w, 0)
+                   : vbi_fg(ws->arg, ws->res, ws->iw, ws->w, 0);
     return failed ? MODEL_FAILED : OK;
 }
 
@@ -172,9 +196,11 @@ static int substep(vbi_run *run, workspace *ws, double t, double at, double h, d
     return status ? status : rk4(run, ws, at, h, x);
 }
 
-/* From t to t + dt, split around every event inside; k1 at (t, x) is already known. */
-static int advance(vbi_run *run, workspace *ws, double t, double *x) {
-    const double end = t + run->dt, gap = 1e-6 * run->dt;
+/* From t to end, split around every event inside; k1 at (t, x) is already known. The last
+ * substep is end - at long, exact since at >= end / 2, so its last stage falls on end
+ * itself. */
+static int advance(vbi_run *run, workspace *ws, double t, double end, double *x) {
+    const double gap = 1e-6 * run->dt;
     double at = t;
     int status;
     for (long e = 0; e < run->n_events; ++e) {
@@ -225,7 +251,7 @@ int vbi_integrate(vbi_run *run) {
         if (status) break;
         record(run, &ws, step, t, x, last);
         if (step == run->n_steps) break;
-        status = advance(run, &ws, t, x);
+        status = advance(run, &ws, t, (double)(step + 1) * dt, x);
         if (status == NOT_FINITE) run->fail_t = t + dt;
         if (status) break;
     }

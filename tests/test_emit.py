@@ -257,17 +257,18 @@ def test_samples_cover_both_sides_of_every_support(model, samples):
 
 
 def test_hoisted_functions_equal_sympy(model, library, samples):
-    """`vbi_fk` and `vbi_fyk` fed with `vbi_pre(p)` (what the time loop calls), in C and
-    serialized, equal the SymPy state derivative and outputs."""
-    c_pre, c_fk, c_fyk = (CFunction(library, n) for n in ("vbi_pre", "vbi_fk", "vbi_fyk"))
-    ca_pre, ca_fk, ca_fyk = (ca.Function.load(str(model.folder / f"{n}.casadi"))
-                             for n in ("vbi_pre", "vbi_fk", "vbi_fyk"))
+    """`vbi_fg` and `vbi_fyg` fed with `vbi_pre(p)` and `vbi_time(t, p, k)` (what the time
+    loop calls), in C and serialized, equal the SymPy state derivative and outputs."""
+    names = ("vbi_pre", "vbi_time", "vbi_fg", "vbi_fyg")
+    compiled = [CFunction(library, n) for n in names]
+    serialized = [ca.Function.load(str(model.folder / f"{n}.casadi")) for n in names]
     for t, x, r, p in samples:
         ref_f = model.reference["vbi_f"](t, x, r, p)
         ref_y = model.reference["vbi_out"](t, x, r, p)
-        for kind, pre, fk, fyk in (("C", c_pre, c_fk, c_fyk), ("casadi", ca_pre, ca_fk, ca_fyk)):
+        for kind, (pre, at_time, fg, fyg) in (("C", compiled), ("casadi", serialized)):
             k = np.array(pre(p), dtype=float).ravel()
-            xdot, y = fyk(t, x, r, p, k)
-            assert_agree(np.array(fk(t, x, r, p, k)), ref_f, f"{kind} vbi_fk at t={t}")
-            assert_agree(np.array(xdot), ref_f, f"{kind} vbi_fyk xdot at t={t}")
-            assert_agree(np.array(y), ref_y, f"{kind} vbi_fyk y at t={t}")
+            g = np.array(at_time(t, p, k), dtype=float).ravel()
+            xdot, y = fyg(t, x, r, p, k, g)
+            assert_agree(np.array(fg(t, x, r, p, k, g)), ref_f, f"{kind} vbi_fg at t={t}")
+            assert_agree(np.array(xdot), ref_f, f"{kind} vbi_fyg xdot at t={t}")
+            assert_agree(np.array(y), ref_y, f"{kind} vbi_fyg y at t={t}")

@@ -89,42 +89,60 @@ int vbi_pre_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw
 #define vbi_pre_SZ_RES 1
 #define vbi_pre_SZ_IW 0
 #define vbi_pre_SZ_W 0
-int vbi_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int vbi_fk_checkout(void);
-void vbi_fk_release(int mem);
-void vbi_fk_incref(void);
-void vbi_fk_decref(void);
-casadi_int vbi_fk_n_in(void);
-casadi_int vbi_fk_n_out(void);
-casadi_real vbi_fk_default_in(casadi_int i);
-const char* vbi_fk_name_in(casadi_int i);
-const char* vbi_fk_name_out(casadi_int i);
-const casadi_int* vbi_fk_sparsity_in(casadi_int i);
-const casadi_int* vbi_fk_sparsity_out(casadi_int i);
-int vbi_fk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int vbi_fk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define vbi_fk_SZ_ARG 5
-#define vbi_fk_SZ_RES 1
-#define vbi_fk_SZ_IW 0
-#define vbi_fk_SZ_W 0
-int vbi_fyk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int vbi_fyk_checkout(void);
-void vbi_fyk_release(int mem);
-void vbi_fyk_incref(void);
-void vbi_fyk_decref(void);
-casadi_int vbi_fyk_n_in(void);
-casadi_int vbi_fyk_n_out(void);
-casadi_real vbi_fyk_default_in(casadi_int i);
-const char* vbi_fyk_name_in(casadi_int i);
-const char* vbi_fyk_name_out(casadi_int i);
-const casadi_int* vbi_fyk_sparsity_in(casadi_int i);
-const casadi_int* vbi_fyk_sparsity_out(casadi_int i);
-int vbi_fyk_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int vbi_fyk_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define vbi_fyk_SZ_ARG 5
-#define vbi_fyk_SZ_RES 2
-#define vbi_fyk_SZ_IW 0
-#define vbi_fyk_SZ_W 0
+int vbi_time(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int vbi_time_checkout(void);
+void vbi_time_release(int mem);
+void vbi_time_incref(void);
+void vbi_time_decref(void);
+casadi_int vbi_time_n_in(void);
+casadi_int vbi_time_n_out(void);
+casadi_real vbi_time_default_in(casadi_int i);
+const char* vbi_time_name_in(casadi_int i);
+const char* vbi_time_name_out(casadi_int i);
+const casadi_int* vbi_time_sparsity_in(casadi_int i);
+const casadi_int* vbi_time_sparsity_out(casadi_int i);
+int vbi_time_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int vbi_time_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define vbi_time_SZ_ARG 3
+#define vbi_time_SZ_RES 1
+#define vbi_time_SZ_IW 0
+#define vbi_time_SZ_W 0
+int vbi_fg(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int vbi_fg_checkout(void);
+void vbi_fg_release(int mem);
+void vbi_fg_incref(void);
+void vbi_fg_decref(void);
+casadi_int vbi_fg_n_in(void);
+casadi_int vbi_fg_n_out(void);
+casadi_real vbi_fg_default_in(casadi_int i);
+const char* vbi_fg_name_in(casadi_int i);
+const char* vbi_fg_name_out(casadi_int i);
+const casadi_int* vbi_fg_sparsity_in(casadi_int i);
+const casadi_int* vbi_fg_sparsity_out(casadi_int i);
+int vbi_fg_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int vbi_fg_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define vbi_fg_SZ_ARG 6
+#define vbi_fg_SZ_RES 1
+#define vbi_fg_SZ_IW 0
+#define vbi_fg_SZ_W 0
+int vbi_fyg(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int vbi_fyg_checkout(void);
+void vbi_fyg_release(int mem);
+void vbi_fyg_incref(void);
+void vbi_fyg_decref(void);
+casadi_int vbi_fyg_n_in(void);
+casadi_int vbi_fyg_n_out(void);
+casadi_real vbi_fyg_default_in(casadi_int i);
+const char* vbi_fyg_name_in(casadi_int i);
+const char* vbi_fyg_name_out(casadi_int i);
+const casadi_int* vbi_fyg_sparsity_in(casadi_int i);
+const casadi_int* vbi_fyg_sparsity_out(casadi_int i);
+int vbi_fyg_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int vbi_fyg_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define vbi_fyg_SZ_ARG 6
+#define vbi_fyg_SZ_RES 2
+#define vbi_fyg_SZ_IW 0
+#define vbi_fyg_SZ_W 0
 void model_casadi_version(int* major, int* minor, int* patch);
 int model_casadi_int_size(void);
 int model_casadi_real_size(void);
