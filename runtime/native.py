@@ -90,8 +90,9 @@ def library(folder: Path) -> ctypes.CDLL:
             if os.path.exists(partial):
                 os.unlink(partial)
     lib = ctypes.CDLL(str(target))
-    lib.vbi_integrate.argtypes = [ctypes.POINTER(_Run)]
-    lib.vbi_integrate.restype = ctypes.c_int
+    lib.vbi_integrate_many.argtypes = [ctypes.POINTER(_Run), ctypes.c_long,
+                                       ctypes.POINTER(ctypes.c_int)]
+    lib.vbi_integrate_many.restype = None
     return lib
 
 
@@ -99,11 +100,39 @@ def _pointer(array: np.ndarray | None, kind=ctypes.c_double):
     return None if array is None else array.ctypes.data_as(ctypes.POINTER(kind))
 
 
+# One crossing for `integrate_many`: parameters, steps, road, event times (s).
+Case = tuple[np.ndarray, int, SampledRoad | None, tuple[float, ...]]
+
+
 def integrate(model: Model, p: np.ndarray, dt: float, n_steps: int,
               road: SampledRoad | None, keep_series: bool,
               events: tuple[float, ...] = ()) -> Integration:
     """Run `n_steps` RK4 steps from rest in native code, split at the `events` (s)."""
+    return integrate_many(model, [(p, n_steps, road, events)], dt, keep_series)[0]
+
+
+def integrate_many(model: Model, cases: list[Case], dt: float,
+                   keep_series: bool) -> list[Integration]:
+    """Several crossings in one native call, without the GIL; the first that failed raises."""
     lib = library(model.folder.resolve())
+    prepared = [_prepare(model, p, dt, n_steps, road, keep_series, events)
+                for p, n_steps, road, events in cases]
+    runs = (_Run * len(prepared))(*(run for run, _, _ in prepared))
+    status = (ctypes.c_int * len(prepared))()
+    lib.vbi_integrate_many(runs, len(prepared), status)
+    for code, run in zip(status, runs, strict=True):
+        if code == 1:
+            raise NonFiniteStateError(run.fail_t, model.state[run.fail_i])
+        if code:
+            raise RuntimeError(f"the native engine failed with status {code}")
+    return [integration for _, integration, _ in prepared]
+
+
+def _prepare(model: Model, p: np.ndarray, dt: float, n_steps: int,
+             road: SampledRoad | None, keep_series: bool,
+             events: tuple[float, ...]) -> tuple[_Run, Integration, list[np.ndarray]]:
+    """The run structure, the arrays it fills, and every array it points into (kept alive
+    until the call returns)."""
     n_x, n_y = len(model.state), len(model.outputs)
     p = np.ascontiguousarray(p, dtype=float)
     x_init = np.zeros(n_x)
@@ -111,19 +140,16 @@ def integrate(model: Model, p: np.ndarray, dt: float, n_steps: int,
     outputs = np.empty((n_steps + 1, n_y)) if keep_series else None
     peaks = np.empty((n_y, 4))
     dips = np.zeros(n_y, dtype=np.int_)
-    r = s = None
+    held = [p, x_init]
     road_struct = _Road(0.0, 1.0, 0, None, None)
     if road is not None:
         r, s = np.ascontiguousarray(road.r, float), np.ascontiguousarray(road.s, float)
         road_struct = _Road(road.x_start, road.dx, len(r), _pointer(r), _pointer(s))
+        held += [r, s]
     names = model.parameter_names
     times = np.array(events, dtype=float)
+    held.append(times)
     run = _Run(_pointer(p), names.index("v"), names.index("x0"), dt, n_steps,
                _pointer(times), len(times), _pointer(x_init), road_struct, _pointer(states),
                _pointer(outputs), _pointer(peaks), _pointer(dips, ctypes.c_long), 0.0, -1)
-    status = lib.vbi_integrate(ctypes.byref(run))
-    if status == 1:
-        raise NonFiniteStateError(run.fail_t, model.state[run.fail_i])
-    if status:
-        raise RuntimeError(f"the native engine failed with status {status}")
-    return Integration(states, outputs, peaks, dips)
+    return run, Integration(states, outputs, peaks, dips), held

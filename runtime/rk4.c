@@ -259,3 +259,9 @@ int vbi_integrate(vbi_run *run) {
     close_workspace(&ws);
     return status;
 }
+
+/* Runs one after another in one call, each status into status[i]: a thread of a sweep then
+ * hands whole batches to C instead of returning to Python between crossings. */
+void vbi_integrate_many(vbi_run *runs, long count, int *status) {
+    for (long i = 0; i < count; ++i) status[i] = vbi_integrate(&runs[i]);
+}

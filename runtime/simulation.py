@@ -191,18 +191,32 @@ def available_engine(name: str) -> str:
 def execute(model: Model, prepared: Plan, dt: float, road: SampledRoad | None = None,
             engine_name: str = "c", keep_series: bool = True) -> Result:
     """Integrate a prepared crossing with the native (`c`) or the NumPy (`python`) engine."""
+    return execute_many(model, [prepared], dt, [road], engine_name, keep_series)[0]
+
+
+def execute_many(model: Model, plans: list[Plan], dt: float, roads: list[SampledRoad | None],
+                 engine_name: str = "c", keep_series: bool = True) -> list[Result]:
+    """Integrate prepared crossings, the native ones in one call. Each result's
+    `compute_seconds` is its share, by steps, of the whole call's time."""
     engine_name = available_engine(engine_name)
-    integrate = native.integrate if engine_name == "c" else engine.integrate
+    cases = [(vector(model, plan.values), plan.crossing.n_steps, road, plan.crossing.events)
+             for plan, road in zip(plans, roads, strict=True)]
     start = time.perf_counter()
-    integration = integrate(model, vector(model, prepared.values), dt,
-                            prepared.crossing.n_steps, road, keep_series,
-                            prepared.crossing.events)
+    if engine_name == "c":
+        integrations = native.integrate_many(model, cases, dt, keep_series)
+    else:
+        integrations = [engine.integrate(model, p, dt, n_steps, road, keep_series, events)
+                        for p, n_steps, road, events in cases]
     seconds = time.perf_counter() - start
-    result = Result(model, prepared.values, dt, prepared.crossing, engine_name, integration,
-                    prepared.constants, seconds)
-    if keep_series:
-        result.contact_loss = contact_losses(result)
-    return result
+    steps = sum(plan.crossing.n_steps for plan in plans)
+    results = []
+    for plan, integration in zip(plans, integrations, strict=True):
+        result = Result(model, plan.values, dt, plan.crossing, engine_name, integration,
+                        plan.constants, seconds * plan.crossing.n_steps / steps)
+        if keep_series:
+            result.contact_loss = contact_losses(result)
+        results.append(result)
+    return results
 
 
 def run(model: Model, values: dict[str, float], *, dt: float = 0.001, approach: float = 0.0,

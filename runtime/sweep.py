@@ -1,5 +1,5 @@
-"""Many crossings: one per case, peaks kept in native code, spread over threads (the native
-call lets go of the GIL, so threads run in parallel).
+"""Many crossings: one per case, peaks kept in native code, in batches spread over threads
+(a native call lets go of the GIL, so threads run in parallel).
 """
 
 from __future__ import annotations
@@ -12,7 +12,17 @@ from concurrent.futures import ThreadPoolExecutor
 from runtime import native
 from runtime.model import Model
 from runtime.road import SampledRoad
-from runtime.simulation import Plan, Result, available_engine, check_stability, execute, prepare
+from runtime.simulation import (
+    Plan,
+    Result,
+    available_engine,
+    check_stability,
+    execute_many,
+    prepare,
+)
+
+BATCH_STEPS = 5_000
+PROGRESS_UPDATES = 50
 
 
 def default_jobs() -> int:
@@ -45,20 +55,41 @@ def run_cases(model: Model, cases: list[dict[str, float]], *, dt: float, approac
     if available_engine(engine_name) == "c":
         native.library(model.folder.resolve())  # compile once, before the threads start
 
-    def one(prepared: Plan, road: SampledRoad | None) -> Result:
-        result = execute(model, prepared, dt, road, engine_name, keep_series)
+    def run_batch(batch: list[int]) -> list[Result]:
+        results = execute_many(model, [plans[i] for i in batch], dt, [roads[i] for i in batch],
+                               engine_name, keep_series)
         if progress:
-            progress(1)
-        return result
+            progress(len(batch))
+        return results
 
     start = time.perf_counter()
+    parts = batches([p.crossing.n_steps for p in plans], jobs)
     if jobs == 1:
-        results = [one(p, r) for p, r in zip(plans, roads, strict=True)]
+        done = [run_batch(batch) for batch in parts]
     else:
-        # Longest runs first, so that no thread is left with a long one at the end.
-        order = sorted(range(len(plans)), key=lambda i: -plans[i].crossing.n_steps)
         with ThreadPoolExecutor(jobs) as pool:
-            done = pool.map(one, [plans[i] for i in order], [roads[i] for i in order])
-            by_index = dict(zip(order, done, strict=True))
-        results = [by_index[i] for i in range(len(plans))]
-    return results, time.perf_counter() - start
+            done = list(pool.map(run_batch, parts))
+    by_index = {i: r for batch, results in zip(parts, done, strict=True)
+                for i, r in zip(batch, results, strict=True)}
+    return [by_index[i] for i in range(len(plans))], time.perf_counter() - start
+
+
+def batches(steps: list[int], jobs: int) -> list[list[int]]:
+    """Case indices in batches, each one native call. Longest cases first, and each batch at
+    most half a thread's share of what is left (guided scheduling): the batches shrink
+    towards the end, so the threads finish together. At most 1/PROGRESS_UPDATES of the
+    whole, so that progress shows; at least BATCH_STEPS steps (where the cases allow), so
+    that starting a batch (microseconds) costs nothing beside running it (milliseconds)."""
+    order = sorted(range(len(steps)), key=lambda i: -steps[i])
+    out: list[list[int]] = []
+    left = total = sum(steps)
+    load = size = 0.0
+    for i in order:
+        if not out or (out[-1] and load + steps[i] > size):
+            size = max(min(left / (2 * jobs), total / PROGRESS_UPDATES), BATCH_STEPS)
+            out.append([])
+            load = 0
+        out[-1].append(i)
+        load += steps[i]
+        left -= steps[i]
+    return out

@@ -1,0 +1,110 @@
+"""Sweeps: how the cases are cut into batches, and that a batch in one native call, or a
+sweep over threads, gives each crossing exactly what it gives alone."""
+
+from __future__ import annotations
+
+import itertools
+import random
+
+import numpy as np
+import pytest
+
+from runtime import native, params, simulation
+from runtime.engine import NonFiniteStateError
+from runtime.provision import model_for
+from runtime.road import SampledRoad
+from runtime.sweep import BATCH_STEPS, PROGRESS_UPDATES, batches, run_cases
+
+DT = 0.002
+
+
+@pytest.fixture(scope="module")
+def half6():
+    return model_for("half6", 4)
+
+
+def schedule(batch_steps: list[int], jobs: int) -> list[int]:
+    """Each batch to the thread that is free first, as a thread pool hands them out."""
+    load = [0] * jobs
+    for steps in batch_steps:
+        load[load.index(min(load))] += steps
+    return load
+
+
+@pytest.mark.parametrize("jobs", [1, 2, 4])
+def test_batches_hold_every_case_once_longest_first(jobs):
+    rng = random.Random(jobs)
+    steps = [rng.randint(500, 60_000) for _ in range(3000)]
+    parts = batches(steps, jobs)
+    flat = [i for batch in parts for i in batch]
+    assert sorted(flat) == list(range(len(steps)))
+    assert all(steps[a] >= steps[b] for a, b in itertools.pairwise(flat))
+    total = sum(steps)
+    bound = max(total / PROGRESS_UPDATES, BATCH_STEPS)
+    sizes = [sum(steps[i] for i in batch) for batch in parts]
+    assert all(size <= bound for batch, size in zip(parts, sizes, strict=True) if len(batch) > 1)
+    # batches are few (each one call) but the threads still end together
+    assert len(parts) <= 4 * PROGRESS_UPDATES
+    load = schedule(sizes, jobs)
+    assert max(load) - min(load) <= 0.002 * total
+
+
+def test_short_cases_share_a_batch_of_at_least_the_minimum():
+    parts = batches([100] * 1000, 2)
+    assert all(len(batch) >= BATCH_STEPS // 100 for batch in parts[:-1])
+    assert batches([], 2) == []
+
+
+def test_the_paper_sweep_is_balanced_over_two_threads(half6):
+    values = params.resolve(half6, {})
+    plans = [simulation.prepare(half6, {**values, "v": float(v)}, 0.001)
+             for v in range(2, 71, 2)]
+    steps = [p.crossing.n_steps for p in plans]
+    load = schedule([sum(steps[i] for i in b) for b in batches(steps, 2)], 2)
+    assert max(load) / (sum(steps) / 2) < 1.03
+
+
+def one_by_one(model, plans, roads):
+    return [simulation.execute(model, plan, DT, road, "c", keep_series=False)
+            for plan, road in zip(plans, roads, strict=True)]
+
+
+def test_a_batch_gives_each_crossing_what_it_gives_alone(half6):
+    values = params.resolve(half6, {})
+    plans = [simulation.prepare(half6, {**values, "v": v}, DT) for v in (12.0, 31.0, 55.0)]
+    x = np.linspace(-10.0, 130.0, 1401)
+    road = SampledRoad(x[0], x[1] - x[0], 0.01 * np.sin(x), 0.01 * np.cos(x))
+    roads = [None, road, None]
+    together = simulation.execute_many(half6, plans, DT, roads, "c", keep_series=False)
+    for a, b in zip(together, one_by_one(half6, plans, roads), strict=True):
+        assert a.crossing == b.crossing
+        np.testing.assert_array_equal(a.integration.peaks, b.integration.peaks)
+        np.testing.assert_array_equal(a.integration.dips, b.integration.dips)
+    # the road mattered, so the batch did not hand one run's road to another
+    assert not np.array_equal(together[1].integration.peaks,
+                              simulation.execute(half6, plans[1], DT, None, "c",
+                                                 keep_series=False).integration.peaks)
+
+
+def test_a_sweep_over_threads_returns_every_case_in_order(half6):
+    values = params.resolve(half6, {})
+    cases = [params.resolve(half6, {**values, "v": float(v)}) for v in range(6, 61, 6)]
+    plans = [simulation.prepare(half6, case, DT) for case in cases]
+    alone = one_by_one(half6, plans, [None] * len(plans))
+    for jobs in (1, 2):
+        seen = []
+        results, _ = run_cases(half6, cases, dt=DT, jobs=jobs, progress=seen.append)
+        assert sum(seen) == len(cases)
+        for a, b in zip(results, alone, strict=True):
+            assert a.params["v"] == b.params["v"]
+            np.testing.assert_array_equal(a.integration.peaks, b.integration.peaks)
+
+
+def test_a_diverging_crossing_in_a_batch_raises(half6):
+    good = simulation.prepare(half6, params.resolve(half6, {}), DT)
+    bad_dt = 0.5   # dt * omega = 22: RK4 blows up
+    bad = simulation.prepare(half6, params.resolve(half6, {}), bad_dt, after=200.0)
+    p_good, p_bad = (params.vector(half6, plan.values) for plan in (good, bad))
+    with pytest.raises(NonFiniteStateError):
+        native.integrate_many(half6, [(p_bad, bad.crossing.n_steps, None, bad.crossing.events),
+                                      (p_good, 10, None, ())], bad_dt, False)
