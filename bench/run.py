@@ -4,7 +4,7 @@ process, after checking that the peaks agree; writes bench.json at the repositor
 Work: half6, smooth road, v = 2..70 m/s step 2 (35 crossings); n = 4 and 20 at dt 1 ms,
 n = 100 at dt 0.1 ms. Speeds are reported as ratios against baselines run in the same command.
 
-    python -m bench.run [--modes 4,20,100] [--repeat 3] [--derive fresh|cached|skip]
+    python -m bench.run [--modes 4,20,100] [--repeat 5] [--derive fresh|cached|skip]
 """
 
 from __future__ import annotations
@@ -251,7 +251,7 @@ def verdict(ok: bool) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--modes", default="4,20,100", help="mode counts to sweep")
-    parser.add_argument("--repeat", type=int, default=3,
+    parser.add_argument("--repeat", type=int, default=5,
                         help="timed repeats at n < 100 (best is reported); n = 100 runs once")
     parser.add_argument("--derive", choices=("fresh", "cached", "skip"), default="fresh",
                         help="derivation timing: fresh (derive n = 4, 20, 50, 100 now), cached "
