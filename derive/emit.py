@@ -1,5 +1,5 @@
 """Stage 5, emission: the SymPy expressions become CasADi SX graphs, then C source, a header
-and serialized functions. Seven functions are emitted per model:
+and serialized functions. Eight functions are emitted per model:
 
 - `vbi_f(t, x, r, p) -> x'`, the state derivative, `x = [q, q']`;
 - `vbi_out(t, x, r, p) -> y`, the reported quantities;
@@ -23,6 +23,7 @@ Equal SymPy subtrees map to one SX node, and every mode shape at an axle comes f
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -200,6 +201,26 @@ def _balanced(op, items: list[ca.SX]) -> ca.SX:
     return items[0]
 
 
+@dataclass(frozen=True)
+class _Hoisted:
+    k: ca.SX              # symbols for the parameter-only pieces
+    k_values: ca.SX       # their values, in the parameters
+    g: ca.SX              # symbols for the time-only pieces
+    g_values: ca.SX       # their values, in t, the parameters and k
+    rest: list[ca.SX]     # the expressions, in t, x, r, p, k and g
+
+
+def _hoist(t: ca.SX, p: ca.SX, inverses: ca.SX, plain: Callable[[ca.SX], ca.SX],
+           *exprs: ca.SX) -> _Hoisted:
+    """Take out of `exprs` what depends on the parameters alone (the reciprocal placeholders
+    among them), then what depends on time and those alone."""
+    rest, pieces, values = ca.extract_parametric(list(exprs), ca.vertcat(p, inverses))
+    k = ca.vertcat(*pieces, inverses)
+    k_values = plain(ca.vertcat(*values, inverses))
+    rest, pieces, values = ca.extract_parametric(rest, ca.vertcat(t, p, k))
+    return _Hoisted(k, k_values, ca.vertcat(*pieces), ca.vertcat(*values), list(rest))
+
+
 def emit(system: System, eqs: tuple[Equation, ...], statics: dict[str, sp.Expr],
          outputs: dict[str, sp.Expr]) -> Emitted:
     """Build the CasADi functions of one model."""
@@ -244,21 +265,16 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: dict[str, sp.Expr],
     at_rest = ca.substitute([residual], [x, a], [zero["x"], zero["a"]])[0]
     mats = [ca.jacobian(residual, a), ca.jacobian(residual, dq), ca.jacobian(residual, q),
             -at_rest]
-    # Parameter-only pieces first (the reciprocals among them), then time-only ones.
-    (xdot_k, y_k), pieces, values = ca.extract_parametric([xdot, y], ca.vertcat(p, inverses))
-    k = ca.vertcat(*pieces, inverses)
-    k_values = plain(ca.vertcat(*values, inverses))
-    (xdot_g, y_g), pieces_g, values_g = ca.extract_parametric([xdot_k, y_k],
-                                                              ca.vertcat(t, p, k))
-    g = ca.vertcat(*pieces_g)
+    hoisted = _hoist(t, p, inverses, plain, xdot, y)
+    k, g, (xdot_g, y_g) = hoisted.k, hoisted.g, hoisted.rest
     opts = FUNCTION_OPTIONS
     inputs_g, names_g = [t, x, r, p, k, g], ["t", "x", "r", "p", "k", "g"]
     functions = {
         "vbi_f": ca.Function("vbi_f", [t, x, r, p], [xdot_f], ["t", "x", "r", "p"], ["xdot"],
                              opts),
         "vbi_out": ca.Function("vbi_out", [t, x, r, p], [y_f], ["t", "x", "r", "p"], ["y"], opts),
-        "vbi_pre": ca.Function("vbi_pre", [p], [k_values], ["p"], ["k"], opts),
-        "vbi_time": ca.Function("vbi_time", [t, p, k], [ca.vertcat(*values_g)], ["t", "p", "k"],
+        "vbi_pre": ca.Function("vbi_pre", [p], [hoisted.k_values], ["p"], ["k"], opts),
+        "vbi_time": ca.Function("vbi_time", [t, p, k], [hoisted.g_values], ["t", "p", "k"],
                                 ["g"], opts),
         "vbi_fg": ca.Function("vbi_fg", inputs_g, [xdot_g], names_g, ["xdot"], opts),
         # Both at once, sharing their subexpressions: the first RK4 stage of every step.
