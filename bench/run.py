@@ -84,6 +84,13 @@ def baseline_two_threads(baseline: agree.Baseline, values: dict[str, float], mod
         return time.perf_counter() - start
 
 
+def ops_per_step(manifest: dict) -> int:
+    """Emitted operations in one RK4 step without events, as rk4.c calls them: vbi_time at
+    two new times, vbi_fyg once and vbi_fg three times."""
+    ops = {name: f["instructions"] for name, f in manifest["functions"].items()}
+    return 2 * ops["vbi_time"] + ops["vbi_fyg"] + 3 * ops["vbi_fg"]
+
+
 def bench_sweeps(modes: int, baseline: agree.Baseline, repeat: int) -> dict:
     """Project (jobs 1 and 2) and baseline C over the 35-speed sweep at one mode count."""
     dt, speeds = dt_for(modes), agree.SWEEP_SPEEDS
@@ -109,6 +116,7 @@ def bench_sweeps(modes: int, baseline: agree.Baseline, repeat: int) -> dict:
     return {"modes": modes, "dt": dt, "speeds": len(speeds), "steps": steps,
             "steps_ceil_rule": ceil_steps, "vbi_f_instructions":
                 model.manifest["functions"]["vbi_f"]["instructions"],
+            "ops_per_step": ops_per_step(model.manifest),
             "agree": agreement.ok, "max_rel_diff": agreement.max_rel,
             "worst": agreement.worst, "failures": agreement.failures[:20],
             "jobs2_peaks_identical": threads_identical,
@@ -321,7 +329,9 @@ def targets(report: dict) -> list[dict]:
             f"{x:.2f}x" + (" (aim met)" if x >= 2 else " (aim 2x not met)"))
     if 4 in rows and 100 in rows:
         ratio = rows[100]["project_us_per_step"] / rows[4]["project_us_per_step"]
-        add("step cost n=100 <= 25x step at n=4", ratio <= 25, f"{ratio:.1f}x")
+        ops = rows[100]["ops_per_step"] / rows[4]["ops_per_step"]
+        add("step cost n=100 <= 25x step at n=4", ratio <= 25,
+            f"{ratio:.1f}x (emitted ops per step {ops:.1f}x)")
     for n, s in report["scipy"].items():
         add(f">= 200x faster than SciPy RK45 (n={n})", s["project_speedup"] >= 200,
             f"{s['project_speedup']:.0f}x")

@@ -168,12 +168,24 @@ class _Converter:
         return (ca.vertcat(*self.inverses.values()),
                 ca.vertcat(*[1 / self(e) for e in self.inverses]))
 
+    def _trig(self, xi: sp.Expr) -> tuple[ca.SX, ca.SX]:
+        """`sin`, `cos` of `pi xi / L`. Every axle is a fixed distance from the first, so its
+        pair comes from the first one's by angle addition with a parameter-only angle: one
+        `sin`/`cos` call per evaluation, whatever the number of axles."""
+        wave = self(sp.pi / L)
+        offsets = self.system.offsets
+        if xi not in offsets or xi == self.system.reference:
+            angle = wave * self(xi)
+            return ca.sin(angle), ca.cos(angle)
+        s0, c0 = self._trig(self.system.reference)
+        shift = wave * self(offsets[xi] - offsets[self.system.reference])
+        return s0 * ca.cos(shift) + c0 * ca.sin(shift), c0 * ca.cos(shift) - s0 * ca.sin(shift)
+
     def _shapes(self, xi: sp.Symbol) -> tuple[list[ca.SX], list[ca.SX]]:
         """`phi_i(xi)` and `phi_i'(xi)` for every mode from one sin/cos pair (Chebyshev)."""
         if xi not in self.shapes:
             wave = self(sp.pi / L)
-            angle = wave * self(xi)
-            s1, c1 = ca.sin(angle), ca.cos(angle)
+            s1, c1 = self._trig(xi)
             sines, cosines = [ca.SX(0), s1], [ca.SX(1), c1]
             for _ in range(2, self.system.modes + 1):
                 sines.append(2 * c1 * sines[-1] - sines[-2])

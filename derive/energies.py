@@ -39,6 +39,16 @@ class System:
     def symbol(self, name: str) -> sp.Symbol:
         return self.params[name]
 
+    @property
+    def offsets(self) -> dict[sp.Symbol, sp.Expr]:
+        """Each contact's position symbol and its offset from the centre of mass (m)."""
+        return {self.positions[k.name]: k.offset for k in self.vehicle.contacts}
+
+    @property
+    def reference(self) -> sp.Symbol:
+        """The first contact's position, from which the others are a fixed distance."""
+        return self.positions[self.vehicle.contacts[0].name]
+
 
 def vehicle_coordinates(vehicle: Vehicle) -> tuple[Coordinate, ...]:
     """Bounce of every body in order, each pitching body's pitch right after its bounce."""
