@@ -85,7 +85,7 @@ def batches(steps: list[int], jobs: int) -> list[list[int]]:
     left = total = sum(steps)
     load = size = 0.0
     for i in order:
-        if not out or (out[-1] and load + steps[i] > size):
+        if not out or load + steps[i] > size:
             size = max(min(left / (2 * jobs), total / PROGRESS_UPDATES), BATCH_STEPS)
             out.append([])
             load = 0
