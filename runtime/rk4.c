@@ -251,8 +251,9 @@ int vbi_integrate(vbi_run *run) {
         if (status) break;
         record(run, &ws, step, t, x, last);
         if (step == run->n_steps) break;
-        status = advance(run, &ws, t, (double)(step + 1) * dt, x);
-        if (status == NOT_FINITE) run->fail_t = t + dt;
+        const double end = (double)(step + 1) * dt;
+        status = advance(run, &ws, t, end, x);
+        if (status == NOT_FINITE) run->fail_t = end;
         if (status) break;
     }
     free(x);
