@@ -30,6 +30,7 @@ from runtime.modal import BridgeModes
 from runtime.model import cache_root
 
 RK4_SOURCE = Path(__file__).with_name("rk4.c")
+PLACES = Path(__file__).with_name("places.h")
 TABLE_SOURCE = Path(__file__).with_name("model_table.c")
 HEADER = Path(__file__).with_name("vbi.h")
 # Compile options in one place; `$VBI_CFLAGS` replaces the optimisation flags.
@@ -257,8 +258,8 @@ def _declare(lib: ctypes.CDLL, *names: str) -> ctypes.CDLL:
 @cache
 def engine_library() -> ctypes.CDLL:
     """The time loop, `rk4.c`, compiled once for every model."""
-    return _declare(_build("engine", [RK4_SOURCE, HEADER], [HEADER.parent]), "vbi_integrate",
-                    "vbi_integrate_many")
+    return _declare(_build("engine", [RK4_SOURCE, HEADER, PLACES], [HEADER.parent]),
+                    "vbi_integrate", "vbi_integrate_many")
 
 
 @dataclass(frozen=True)
