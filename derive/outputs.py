@@ -73,8 +73,17 @@ def outputs(system: System, eqs: tuple[Equation, ...], statics: Statics) -> Repo
         name = f"y_{vehicle.body}"
         height = bounce(vehicle, vehicle.body)
         out.add(name, height, "m", "displacement")
-        coords = system.vehicle_coords
-        out.add(f"dd{name}", ddt(ddt(height, coords, (), 0), coords, (), 0), "m/s^2",
-                "acceleration")
+        out.add(f"dd{name}", _acceleration(system, height), "m/s^2", "acceleration")
+    for k in vehicle.contacts:
+        if k.wheel is not None:
+            out.add(f"ddz_{k.name}", _acceleration(system, point_height(vehicle, k.wheel)),
+                    "m/s^2", "axle_acceleration")
     return out
+
+
+def _acceleration(system: System, height: sp.Expr) -> sp.Expr:
+    """The absolute vertical acceleration of a point `height` (m) of the vehicle, in the
+    acceleration symbols."""
+    coords = system.vehicle_coords
+    return ddt(ddt(height, coords, (), 0), coords, (), 0)
 

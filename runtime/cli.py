@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from runtime import component_loads, defaults, params, roughness
+from runtime import component_loads, defaults, params, roughness, spectra
 from runtime.engine import NonFiniteStateError
 from runtime.manifest import FORCE_KINDS, ManifestError
 from runtime.model import Model
@@ -83,6 +83,10 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--del-m", metavar="M[,M...]",
                      help="S-N slopes of the component load spectra: loads.json, "
                           "load_spectra.csv, load_spectra.png (rainflow, DEL over 2e6 cycles)")
+    sim.add_argument("--spectrum", nargs="?", const="deck", metavar="deck|run",
+                     help="spectra of the body and axle accelerations while on the deck "
+                          "(default) or over the whole run: spectra.csv, spectra.json, "
+                          "spectra.png")
     sim.add_argument("--duration", type=float, default=None,
                      help="run length, s, for a scenario whose vehicle stops on the bridge")
     sim.add_argument("--speed", help=f"e.g. 40km/h, 11.1m/s, 25 (m/s); default "
@@ -227,6 +231,8 @@ def cmd_simulate(args) -> int:
 
     if args.del_m is not None:  # refused before anything runs or is written
         component_loads.parse_slopes(args.del_m)
+    if args.spectrum is not None:
+        spectra.check_window(args.spectrum)
 
     if args.scenario is not None:
         if args.at is not None:
@@ -262,6 +268,8 @@ def write_crossing(args, result, bridge, at, extra: dict) -> int:
     if loads is not None and not args.no_plots:
         figures.append(args.out / "load_spectra.png")
         plotting().load_spectra_figure(loads, figures[-1], effects_title(result, analysis))
+    if args.spectrum is not None:
+        written += write_spectra(args, result, figures, effects_title(result, analysis))
     print(peak_table(result, analysis))
     if analysis.acceleration is not None:
         print(acceleration_line(analysis.acceleration))
@@ -272,6 +280,23 @@ def write_crossing(args, result, bridge, at, extra: dict) -> int:
         print(f"note: {roughness.CONTACT_NOTE}")
     print(f"wrote {args.out}/" + ", ".join([*written, *(f.name for f in figures)]))
     return 0
+
+
+def write_spectra(args, result, figures: list, title: str) -> list[str]:
+    """`--spectrum`: the acceleration spectra's table, summary and figure."""
+    from runtime.files import json_text, write_atomic
+
+    found = spectra.spectra(result, args.spectrum)
+    info = spectra.summary(found, result, args.spectrum)
+    write_atomic(args.out / "spectra.csv", spectra.csv_text(found))
+    write_atomic(args.out / "spectra.json", json_text(info))
+    if not args.no_plots:
+        figures.append(args.out / "spectra.png")
+        plotting().acceleration_spectra_figure(found, info, figures[-1], title)
+    lines = ", ".join(f"{name} {c['peak_hz']:.3g} Hz" for name, c in info["channels"].items())
+    print(f"acceleration spectra ({info['window']}, resolution {info['resolution_hz']:.3g} Hz),"
+          f" highest lines: {lines}")
+    return ["spectra.csv", "spectra.json"]
 
 
 def effects_title(result, analysis) -> str:

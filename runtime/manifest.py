@@ -24,9 +24,11 @@ OUTPUT_UNITS = {
     "seat_force": "N",          # F_d, F_p: through a link carrying a seat
     "displacement": "m",        # y_s: the reported body's bounce
     "acceleration": "m/s^2",    # ddy_s: its acceleration
+    "axle_acceleration": "m/s^2",  # ddz_k: the vertical acceleration of contact k's wheel
     "deflection": "m",          # w_mid: the bridge's midspan deflection
 }
 FORCE_KINDS = ("contact_force", "suspension_force", "seat_force")
+ACCELERATIONS = ("acceleration", "axle_acceleration")   # the body's, the wheels'
 
 
 class ManifestError(ValueError):

@@ -280,3 +280,24 @@ def comfort_figure(rows: list[dict], columns: list[str], varied: str, unit: str,
     ax.set_ylim(bottom=0.0)
     ax.set_ylabel("a_w (m/s²), ISO 2631-1 r.m.s.")
     _finish(fig, [ax], title, f"{varied} ({unit})" if unit else varied, path)
+
+
+def acceleration_spectra_figure(found: dict, info: dict, path: Path, title: str) -> None:
+    """Amplitude spectra (runtime.spectra) of the body's and the axles' accelerations on log
+    axes, one panel each, up to F_MAX, with the bridge's natural frequencies dashed."""
+    from runtime.spectra import F_MAX
+
+    fig, axes = plt.subplots(len(found), 1, figsize=(8, 2.2 * len(found)), sharex=True,
+                             squeeze=False)
+    for ax, (name, spectrum) in zip(axes[:, 0], found.items(), strict=True):
+        keep = (spectrum.f > 0) & (spectrum.f <= F_MAX)
+        ax.semilogy(spectrum.f[keep], spectrum.amplitude[keep], lw=0.9)
+        for f in info["bridge_hz"]:
+            if f <= F_MAX:
+                ax.axvline(f, color="0.5", ls="--", lw=0.7)
+        ax.set_ylabel(f"{name}\n(m/s²)")
+        ax.grid(alpha=0.3, which="both")
+    axes[-1, 0].set_xlabel(f"frequency (Hz); dashed: bridge modes; window {info['window']}, "
+                           f"{info['seconds']:.2f} s, resolution {info['resolution_hz']:.3g} Hz")
+    axes[0, 0].set_title(title)
+    save_png(fig, path, bbox_inches="tight")

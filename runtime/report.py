@@ -13,7 +13,7 @@ import numpy as np
 from runtime import bridge_effects, ride
 from runtime.engine import modal_names, prefixed
 from runtime.files import csv_text, json_text, rows_csv, write_atomic
-from runtime.manifest import FORCE_KINDS, Output
+from runtime.manifest import ACCELERATIONS, FORCE_KINDS, Output
 from runtime.simulation import Result, constants
 from runtime.traffic import TrafficResult
 
@@ -38,7 +38,7 @@ def timeseries_columns(result: Result) -> list[str]:
     the forces and the on-bridge flags (MODEL.md names)."""
     m = result.model.manifest
     rates = m.velocities_of(m.names_of("displacement"))
-    return ["t", "x_front", *m.coordinates, *rates, *result.names_of("acceleration"),
+    return ["t", "x_front", *m.coordinates, *rates, *result.names_of(*ACCELERATIONS),
             *result.names_of("deflection"), *result.names_of(*FORCE_KINDS),
             *result.names_of("flag")]
 
@@ -200,7 +200,7 @@ def traffic_columns(done: TrafficResult) -> list[str]:
     for k, model in enumerate(done.traffic.models):
         m = model.manifest
         own = [c for c in m.coordinates if c in m.vehicle_coordinates]
-        names = [*own, *m.velocities_of(m.names_of("displacement")), *m.names_of("acceleration"),
+        names = [*own, *m.velocities_of(m.names_of("displacement")), *m.names_of(*ACCELERATIONS),
                  *m.names_of(*FORCE_KINDS), *m.names_of("position"), *m.names_of("flag")]
         columns += [prefixed(case, k, n) for n in names]
     columns += modal_names(case.bridge.n_modes)

@@ -30,6 +30,7 @@ from runtime.params import resolve
 from runtime.provision import model_for
 from runtime.road import CLASSES, N0
 from runtime.simulation import Result
+from runtime.spectra import AmplitudeSpectrum, amplitude_spectrum
 from studies import closed_form as cf
 from studies.doc import ROOT, figure, image, save, table
 
@@ -64,33 +65,6 @@ def crossing(road: str | None = None, seed: int = defaults.SEED, speed: float = 
 def on_bridge(result: Result, name: str = "ddy_v") -> np.ndarray:
     """The series `name` while the vehicle is on the deck."""
     return result.series(name)[result.series("on_1") > 0.5]
-
-
-@dataclass(frozen=True)
-class AmplitudeSpectrum:
-    """Hann-windowed, zero-padded spectrum: `amplitude` = 2 |X| / sum(w), the amplitude of a
-    steady sinusoid (m/s^2); the padding refines the grid, not the resolution 1 / T."""
-
-    f: np.ndarray           # Hz
-    amplitude: np.ndarray   # m/s^2
-    duration: float         # s, T: the span of the windowed samples
-
-    @property
-    def resolution(self) -> float:
-        return 1.0 / self.duration
-
-    def peak(self, lo: float, hi: float) -> tuple[float, float]:
-        """Frequency (Hz) and amplitude of the largest value in [lo, hi] Hz."""
-        inside = np.flatnonzero((self.f >= lo) & (self.f <= hi))
-        i = inside[np.argmax(self.amplitude[inside])]
-        return float(self.f[i]), float(self.amplitude[i])
-
-
-def amplitude_spectrum(a: np.ndarray, dt: float, pad: int = PAD) -> AmplitudeSpectrum:
-    w = np.hanning(len(a))
-    size = 1 << math.ceil(math.log2(pad * len(a)))
-    amplitude = 2 * np.abs(np.fft.rfft(a * w, size)) / w.sum()
-    return AmplitudeSpectrum(np.fft.rfftfreq(size, dt), amplitude, dt * (len(a) - 1))
 
 
 @dataclass(frozen=True)
@@ -200,7 +174,7 @@ class Rough:
     def spectrum(self, seed_index: int, scale: float) -> AmplitudeSpectrum:
         """A road of `scale` times the profile (G_d scaled by scale^2): the road's part is
         linear in the profile, so this is smooth + scale * part."""
-        return amplitude_spectrum(self.smooth + scale * self.parts[seed_index], self.dt)
+        return amplitude_spectrum(self.smooth + scale * self.parts[seed_index], self.dt, pad=PAD)
 
     def scale_for(self, ratio: float) -> float:
         """Profile scale at which the bridge line is `ratio` times the road's level."""
@@ -221,7 +195,7 @@ def band_power_ratio(rough: Rough) -> float:
     lo, hi = search_band(closed)
     measured, expected = [], []
     for part in rough.parts:
-        s = amplitude_spectrum(part, rough.dt)
+        s = amplitude_spectrum(part, rough.dt, pad=PAD)
         inside = (s.f >= lo) & (s.f <= hi)
         measured.append(np.mean(s.amplitude[inside] ** 2))
         expected.append(np.mean(closed.road_level(s.f[inside], CLASSES[ROAD], n) ** 2))
@@ -262,7 +236,7 @@ def smooth_figure(spec: AmplitudeSpectrum, closed: ClosedForm) -> str:
 def rough_figure(rough: Rough) -> str:
     closed, n = rough.closed, len(rough.smooth)
     fig, axes = figure(2, 1, (8, 7.5))
-    smooth = amplitude_spectrum(rough.smooth, rough.dt)
+    smooth = amplitude_spectrum(rough.smooth, rough.dt, pad=PAD)
     keep = smooth.f <= 2.3 * closed.f1
     f = smooth.f[keep][1:]
     ax = axes[0]
@@ -292,7 +266,7 @@ def smooth_section() -> str:
     result = crossing()
     closed = closed_form(result.params)
     a = on_bridge(result)
-    spec, n = amplitude_spectrum(a, result.dt), len(a)
+    spec, n = amplitude_spectrum(a, result.dt, pad=PAD), len(a)
     f_peak, a_peak = spec.peak(*search_band(closed))
     f_vehicle, _ = spec.peak(2 * closed.resolution, search_band(closed)[0])
     coupled = coupled_frequencies(result.params, closed.L / 2)[1]
@@ -353,7 +327,7 @@ def speeds_section() -> str:
             result = crossing(speed=v, zeta_v=zeta_v)
             closed = closed_form(result.params)
             a = on_bridge(result)
-            f_peak, a_peak = amplitude_spectrum(a, result.dt).peak(*search_band(closed))
+            f_peak, a_peak = amplitude_spectrum(a, result.dt, pad=PAD).peak(*search_band(closed))
             if zeta_v:
                 row += [f_peak, f_peak - closed.f1, "yes" if found(f_peak, closed) else "no"]
             row.append(a_peak / closed.bridge_line(len(a)))

@@ -27,9 +27,9 @@ TABLE1 = {"m_s": 1794.4, "m_t1": 87.15, "m_t2": 140.4, "m_d": 75.0, "m_p": 75.0,
 G = 9.81
 
 HALF6_HEADER = ("t,x_front,y_s,theta,y_d,y_p,y_t1,y_t2,eta_1,eta_2,eta_3,eta_4,dy_s,ddy_s,"
-                "w_mid,F_c1,F_c2,F_s1,F_s2,F_d,F_p,on_1,on_2")
+                "ddz_1,ddz_2,w_mid,F_c1,F_c2,F_s1,F_s2,F_d,F_p,on_1,on_2")
 HALF4_HEADER = ("t,x_front,y_s,theta,y_t1,y_t2,eta_1,eta_2,eta_3,eta_4,dy_s,ddy_s,"
-                "w_mid,F_c1,F_c2,F_s1,F_s2,on_1,on_2")
+                "ddz_1,ddz_2,w_mid,F_c1,F_c2,F_s1,F_s2,on_1,on_2")
 # after today's columns, the load effects at the default section: Table 1's mid-span (m)
 MID_SPAN_EFFECTS = ",w@50,M@50,V@50,a@50"
 PEAKED = ("F_c1", "F_c2", "F_s1", "F_s2", "F_d", "F_p", "y_s", "ddy_s", "w_mid")
@@ -349,7 +349,7 @@ def test_model_derived_on_demand(tmp_path, capsys, monkeypatch):
     assert "deriving" in err and "quarter_n2" in err
     assert list((cache / "models").glob("quarter_n2*/manifest.json"))
     header = (out / "timeseries.csv").read_text().splitlines()[0]
-    assert header == ("t,x_front,y_s,y_t1,eta_1,eta_2,dy_s,ddy_s,w_mid,F_c1,F_s1,on_1"
+    assert header == ("t,x_front,y_s,y_t1,eta_1,eta_2,dy_s,ddy_s,ddz_1,w_mid,F_c1,F_s1,on_1"
                       + MID_SPAN_EFFECTS)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["metadata"]["modes"] == 2

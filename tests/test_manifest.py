@@ -168,8 +168,8 @@ def test_an_output_unit_must_be_its_kinds():
 
 
 def test_every_output_has_the_unit_and_kind_of_what_it_is(derived):
-    """MODEL.md, 'Forces reported': positions in m, forces in N, the body's acceleration in
-    m/s^2, the on-bridge flags dimensionless; the seat links of half6 are the driver's and the
+    """MODEL.md, 'Forces reported': positions in m, forces in N, the body's and the wheels'
+    accelerations in m/s^2, the on-bridge flags dimensionless; the seat links of half6 are the driver's and the
     passenger's. The bridge's deflection is not the vehicle model's: the run adds it."""
     outputs = {o.name: (o.unit, o.kind) for o in load_model(derived("half6")).manifest.outputs}
     assert outputs == {
@@ -178,7 +178,8 @@ def test_every_output_has_the_unit_and_kind_of_what_it_is(derived):
         "F_c1": ("N", "contact_force"), "F_c2": ("N", "contact_force"),
         "F_s1": ("N", "suspension_force"), "F_s2": ("N", "suspension_force"),
         "F_d": ("N", "seat_force"), "F_p": ("N", "seat_force"),
-        "y_s": ("m", "displacement"), "ddy_s": ("m/s^2", "acceleration")}
+        "y_s": ("m", "displacement"), "ddy_s": ("m/s^2", "acceleration"),
+        "ddz_1": ("m/s^2", "axle_acceleration"), "ddz_2": ("m/s^2", "axle_acceleration")}
     assert set(OUTPUT_UNITS) - {"deflection"} == {kind for _, kind in outputs.values()}
 
 

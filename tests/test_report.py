@@ -85,7 +85,8 @@ def test_timeseries_columns_follow_the_kinds(result):
     coordinates = list(result.model.manifest.coordinates)
     assert sorted(coordinates) == ["eta_1", "y_q", "y_s", "y_t1"]
     assert report.timeseries_columns(result) == [
-        "t", "x_front", *coordinates, "dy_s", "ddy_s", "w_mid", "F_c1", "F_s1", "F_q", "on_1"]
+        "t", "x_front", *coordinates, "dy_s", "ddy_s", "ddz_1", "w_mid", "F_c1", "F_s1", "F_q",
+        "on_1"]
     header, first = report.timeseries(result).splitlines()[:2]
     assert header == csv_text(report.timeseries_columns(result), []).strip()
     assert first.endswith(",1")  # the flag is written as a whole number: on the bridge at t = 0
