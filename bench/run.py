@@ -5,7 +5,9 @@ Work: half6, smooth road, v = 2..70 m/s step 2 (35 crossings); n = 4 and 20 at d
 n = 100 at dt 0.1 ms. Speeds are reported as ratios against baselines run in the same command.
 
 Also the derivation budgets of the vehicle library (bench/vehicles.py; --no-vehicles skips),
-an FE bridge against the analytic one (bench/bridges.py) and traffic (bench/traffic.py).
+an FE bridge against the analytic one (bench/bridges.py), traffic (bench/traffic.py),
+sweeps on a local Dask cluster with 1e6 runs on paper (bench/cluster.py) and a 1,000 km
+route (bench/route.py); crossings in SIMD lanes against the single lane (bench/lanes.py).
 
     python -m bench.run [--modes 4,20,100] [--repeat 5] [--derive fresh|cached|skip]
 """
@@ -26,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import agree, baseline_scipy, bridges, traffic, vehicles
+from bench import agree, baseline_scipy, bridges, cluster, traffic, vehicles
+from bench import lanes as lanes_bench
+from bench import route as route_bench
 from runtime import native
 from runtime.manifest import Manifest
 from runtime.model import cache_root
@@ -312,6 +316,12 @@ def main(argv: list[str] | None = None) -> int:
     report["bridges"] = bridges.run(repeat=args.repeat, say=say)
     say("traffic: 1, 2, 4, 8 vehicles ...")
     report["traffic"] = traffic.run(repeat=args.repeat, say=say)
+    say("crossings in SIMD lanes against the single lane (jobs 1) ...")
+    report["lanes"] = lanes_bench.run(repeat=args.repeat, say=say)
+    say("a 1,000 km route of half6 (and its first 10 km in one piece) ...")
+    report["route"] = route_bench.run(say=say)
+    say("sweeps on a local Dask cluster of 2 workers, and 1e6 runs on paper ...")
+    report["cluster"] = cluster.run(repeat=min(args.repeat, 3), say=say)
     report["load_average_at_end"] = list(os.getloadavg())
     report["targets"] = targets(report)
     args.out.write_text(json.dumps(report, indent=1, default=plain) + "\n")
@@ -363,7 +373,10 @@ def targets(report: dict) -> list[dict]:
         add("derivation n=100 under 60 s", None if s is None else s < 60,
             "not timed (cache)" if s is None else f"{s:.1f} s ({derive[100]['source']})")
     checks = [*(vehicles.targets(report["vehicles"]) if "vehicles" in report else []),
-              *bridges.targets(report["bridges"]), *traffic.targets(report["traffic"])]
+              *bridges.targets(report["bridges"]), *traffic.targets(report["traffic"]),
+              *lanes_bench.targets(report["lanes"]),
+              *route_bench.targets(report["route"]),
+              *cluster.targets(report["cluster"])]
     for name, ok, measured in checks:
         add(name, ok, measured)
     if "op_count" in report:

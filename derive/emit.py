@@ -1,8 +1,8 @@
 """Stage 5, emission: the SymPy expressions become CasADi SX graphs, then C source, a header
 and serialized functions. A vehicle model knows neither its bridge nor its motion; they come
 in as contact data `s`: the mode shapes and slopes at each contact (zero off the deck), the
-contact positions and on-bridge flags, the contacts' speed and the vehicle's acceleration.
-Eight functions are emitted:
+contact positions, on-bridge flags and touch flags (a wheel touches or flies), the contacts'
+speed and the vehicle's acceleration. Nine functions are emitted:
 
 - `vbi_f(xv, e, r, p, s) -> (xv', Q)`: the vehicle's state derivative, `xv = [q, q']`, and
   its modal loads `Q_i`, the generalized forces on the bridge's modes, from the bridge's
@@ -16,6 +16,10 @@ Eight functions are emitted:
   serves the next step;
 - `vbi_fg(xv, e, r, p, s, k, g) -> (xv', Q)`, `vbi_fyg(xv, e, r, p, s, k, g) -> (xv', Q, y)`:
   the same as `vbi_f`, and with the outputs, from those;
+- `vbi_touch(xv, e, r, p, s, k, g) -> P`, the would-be force `P_k` of each tire
+  (derive.outputs.would_be_forces), whose zeros are the lift-off and touchdown events: a
+  function of its own, since the engine evaluates it where it needs no outputs (at the end
+  of every step and in the root finding), and it is a few operations;
 - `vbi_const(p) -> c`, the static loads and forces and the contact offsets;
 - `vbi_mats(r, p, s, b) -> (M, C, K, F)`, the matrices of the whole system's
   `M q'' + C q' + K q = F`, `q = [vehicle, eta]`, with the bridge's modal mass, damping and
@@ -36,8 +40,18 @@ import casadi as ca
 import sympy as sp
 
 from derive.lagrange import Equation
+from derive.outputs import would_be_forces
 from derive.statics import Statics, StiffnessMethod
-from derive.symbols import ACCELERATION, SPEED, ModeShape, ModeSlope, Road, RoadSlope, on_bridge
+from derive.symbols import (
+    ACCELERATION,
+    SPEED,
+    ModeShape,
+    ModeSlope,
+    Road,
+    RoadSlope,
+    on_bridge,
+    touching,
+)
 from derive.system import System
 
 # Code-generation options in one place; `casadi_int` stays CasADi's default.
@@ -267,7 +281,8 @@ def _indices(shape: tuple[int, int]) -> list[tuple[int, int]]:
 def contact_data(system: System) -> dict[sp.Basic, str]:
     """The contact data `s` in order, each entry's SymPy symbol or function and its name:
     `phi_i` at every contact (contact by contact), their slopes, the positions `xi_k`, the
-    on-bridge flags `on_k`, then the contacts' speed `u_dot` and the vehicle's forward
+    on-bridge flags `on_k`, the touch flags `touch_k` of the contacts with a wheel (a rigid
+    contact cannot lift off), then the contacts' speed `u_dot` and the vehicle's forward
     acceleration `a_fwd`."""
     contacts = [(k.name, system.positions[k.name]) for k in system.vehicle.contacts]
     modes = range(1, system.modes + 1)
@@ -276,6 +291,8 @@ def contact_data(system: System) -> dict[sp.Basic, str]:
         out.update({kind(i, xi): f"{name}_{i}({k})" for k, xi in contacts for i in modes})
     out.update({xi: f"xi_{k}" for k, xi in contacts})
     out.update({on_bridge(k): f"on_{k}" for k, _ in contacts})
+    out.update({touching(k.name): f"touch_{k.name}" for k in system.vehicle.contacts
+                if k.wheel is not None})
     out[SPEED] = "u_dot"
     out[ACCELERATION] = "a_fwd"
     return out
@@ -339,6 +356,7 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: Statics,
     convert.memo.update({solved_for[c.ddq]: acc for c, acc in zip(own, accelerations,
                                                                    strict=True)})
     y = ca.vertcat(*[convert(expr.xreplace(solved_for)) for expr in outputs.values()])
+    touch = ca.vertcat(*[convert(expr) for expr in would_be_forces(system).values()])
     constants = {**statics.forces, **offsets}
     const = ca.vertcat(*[convert(expr) for expr in constants.values()])
     residual = ca.vertcat(*[convert(eq.lhs - eq.rhs) for eq in eqs])
@@ -356,8 +374,8 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: Statics,
                             [ca.DM.zeros(2 * n_v), ca.DM.zeros(2 * n), ca.DM.zeros(n_v + n)])[0]
     mats = [ca.jacobian(residual, a), ca.jacobian(residual, dq), ca.jacobian(residual, q),
             -at_rest]
-    hoisted = _hoist(s, p, inverses, plain, xvdot, loads, y)
-    k, g, (xvdot_g, loads_g, y_g) = hoisted.k, hoisted.g, hoisted.rest
+    hoisted = _hoist(s, p, inverses, plain, xvdot, loads, y, touch)
+    k, g, (xvdot_g, loads_g, y_g, touch_g) = hoisted.k, hoisted.g, hoisted.rest
     opts = FUNCTION_OPTIONS
     state = [xv, e, r, p]
     state_names = ["xv", "e", "r", "p"]
@@ -377,6 +395,7 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: Statics,
         # Both at once, sharing their subexpressions: the first RK4 stage of every step.
         "vbi_fyg": ca.Function("vbi_fyg", inputs_g, [xvdot_g, loads_g, y_g], names_g,
                                ["xvdot", "Q", "y"], opts),
+        "vbi_touch": ca.Function("vbi_touch", inputs_g, [touch_g], names_g, ["P"], opts),
         "vbi_const": ca.Function("vbi_const", [p], [const], ["p"], ["c"], opts),
         "vbi_mats": ca.Function("vbi_mats", [r, p, s, b],
                                 [ca.densify(ca.substitute(m, ca.vertcat(xv, e),
@@ -388,7 +407,8 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: Statics,
 
 
 # The matrices are dense in the modes; the time loop never needs them, so they stay out of C.
-IN_C = ("vbi_f", "vbi_out", "vbi_const", "vbi_pre", "vbi_time", "vbi_fg", "vbi_fyg")
+IN_C = ("vbi_f", "vbi_out", "vbi_const", "vbi_pre", "vbi_time", "vbi_fg", "vbi_fyg",
+        "vbi_touch")
 
 
 def write(emitted: Emitted, folder: Path) -> dict[str, int]:

@@ -7,6 +7,22 @@ bridge is `n` modes with modal mass `N_i`, damping `C_i` and stiffness `Pi_i` (t
 beam's `mu`, `c`, `EI (i pi/L)^4`; an FE bridge's `1`, `2 zeta_i omega_i`, `omega_i^2`), and
 mode shapes `phi_i` known at the contacts at run time, zero off the deck: the wheel's switch
 onto the bridge is in the data, not in the equations.
+
+Lift-off (MODEL.md) is in the data too: `touch_k` (1: the tire touches, 0: its wheel flies)
+is runtime data, and a flying tire carries no force at all. With the tire's squeeze
+`e_k = y_ck - h_k` (`h_k` the wheel's height), gravity and the static preloads written out
+are `V_0 = g sum_b m_b y_b + sum_l (link preloads) - sum_k f_ck e_k`, each tire's preload
+`f_ck` pushing its wheel up: the full tire force is `f_ck + k_tk e_k + c_tk e_k'`. `V_0` is
+linear in the coordinates, and static equilibrium makes its part in the vehicle's
+coordinates vanish; what is left is `sum_k f_ck y_ck`, the point loads `-f_ck phi_i` on the
+modes, and this is why `Ep` holds neither gravity nor preloads. A flying tire takes its
+preload term out of `V_0`, so `+f_ck h_k` no longer cancels: the wheel's share of the weight
+acts, `Q_q = -f_ck dh_k/dq` on each vehicle coordinate, while its spring, its damper and
+its point load on the bridge go. Hence the factors `touch_k` on the tire's `Ep`, `D` and
+point load and `-(1 - touch_k) f_ck dh_k/dq` on `Q`; in flight the vehicle falls under its
+weight (its centre of mass at `-g`). Multiplying by `touch_k = 1` is exact, so the bilateral
+contact (the paper's) is unchanged. A contact without a wheel, a bare moving force, is rigid
+and cannot lift off: it has no `touch_k`.
 """
 
 from __future__ import annotations
@@ -24,6 +40,7 @@ from derive.symbols import (
     latex_of,
     on_bridge,
     position,
+    touching,
 )
 from derive.system import System
 
@@ -88,19 +105,24 @@ def build(vehicle: Vehicle, modes: int) -> System:
         Ep += link.k * stretch**2
         D += link.c * rate(stretch) ** 2
     static_loads = {}
-    Q = {m.q: sp.S.Zero for m in modal}
+    Q = {c.q: sp.S.Zero for c in coords}
     for contact in vehicle.contacts:
         f_c = sp.Symbol(f"f_c{contact.name}")
         static_loads[contact.name] = f_c
         xi = positions[contact.name]
+        touch = sp.S.One if contact.wheel is None else touching(contact.name)
         for i, m in enumerate(modal, start=1):
-            Q[m.q] -= f_c * ModeShape(i, xi)
+            Q[m.q] -= touch * f_c * ModeShape(i, xi)
         if contact.wheel is None:
             continue
-        stretch = point_height(vehicle, contact.wheel) - contact_height(contact, modal)
-        Ep += contact.k * stretch**2
-        D += contact.c * rate(stretch) ** 2
-    Q.update(load_transfer(vehicle, params["h_cg"]))
+        wheel = point_height(vehicle, contact.wheel)
+        stretch = wheel - contact_height(contact, modal)
+        Ep += touch * contact.k * stretch**2
+        D += touch * contact.c * rate(stretch) ** 2
+        for c in vc:  # in flight the wheel's share of the weight is no longer held
+            Q[c.q] -= (1 - touch) * f_c * sp.diff(wheel, c.q)
+    for q, couple in load_transfer(vehicle, params["h_cg"]).items():
+        Q[q] += couple
     half = sp.Rational(1, 2)
     return System(vehicle, modes, vc, modal, params, positions, static_loads, bridge,
                   half * Ek, half * Ep, half * D, Q)

@@ -1,7 +1,8 @@
-"""Stage 4, the vehicle's reported quantities as expressions (MODEL.md, Eq. 8, 9): contact,
-link and seat forces, body motion, axle positions and on-bridge flags, each with its unit and
-kind (runtime.manifest.OUTPUT_UNITS). The bridge's deflections, moments and accelerations come
-from its modes at run time, not from the vehicle's model.
+"""Stage 4, the vehicle's reported quantities as expressions (MODEL.md, Eq. 8, 9): contact
+forces (`touch_k P_k`, zero while a wheel flies), link and seat forces, body motion, axle
+positions and on-bridge flags, each with its unit and kind (runtime.manifest.OUTPUT_UNITS).
+The bridge's deflections, moments and accelerations come from its modes at run time, not
+from the vehicle's model.
 
 An acceleration is written in the acceleration symbols (`ddy_s`); the emitter puts in their
 values, which come out of the mass matrix solved once per run.
@@ -18,7 +19,7 @@ from derive.energies import contact_height
 from derive.kinematics import bounce, ddt, point_height
 from derive.lagrange import Equation
 from derive.statics import Statics
-from derive.symbols import on_bridge
+from derive.symbols import on_bridge, touching
 from derive.system import System
 from runtime.manifest import Output
 
@@ -46,6 +47,22 @@ def _seat_links(vehicle: Vehicle) -> set[str]:
             if held[link.upper.body] == 1 and link.lower.body in held}
 
 
+def would_be_forces(system: System) -> dict[str, sp.Expr]:
+    """`P_k = f_ck + k_tk e_k + c_tk e_k'` (N, compression positive) of every contact with a
+    wheel, `e_k = y_ck - h_k` its tire's squeeze: the tire's force if it touches (Eq. 8).
+    It is the same function of the state whether the wheel touches or flies, and it is
+    continuous: the lift-off and touchdown events are where it crosses zero. A contact
+    without a wheel is rigid and has none."""
+    vehicle = system.vehicle
+    out = {}
+    for k in vehicle.contacts:
+        if k.wheel is not None:
+            squeeze = contact_height(k, system.modal_coords) - point_height(vehicle, k.wheel)
+            out[k.name] = (system.static_loads[k.name] + k.k * squeeze
+                           + k.c * system.rate(squeeze))
+    return out
+
+
 def outputs(system: System, eqs: tuple[Equation, ...], statics: Statics) -> Reported:
     """Name -> expression, in the order the runtime reports them (SI units)."""
     vehicle = system.vehicle
@@ -54,14 +71,11 @@ def outputs(system: System, eqs: tuple[Equation, ...], statics: Statics) -> Repo
         out.add(f"xi_{k.name}", system.positions[k.name], "m", "position")
     for k in vehicle.contacts:
         out.add(f"on_{k.name}", on_bridge(k.name), "1", "flag")
+    would_be = would_be_forces(system)
     for k in vehicle.contacts:
-        f_c = system.static_loads[k.name]
-        if k.wheel is None:
-            out.add(f"F_c{k.name}", f_c, "N", "contact_force", f"f_c{k.name}")
-            continue
-        squeeze = contact_height(k, system.modal_coords) - point_height(vehicle, k.wheel)
-        out.add(f"F_c{k.name}", f_c + k.k * squeeze + k.c * system.rate(squeeze), "N",
-                "contact_force", f"f_c{k.name}")
+        force = (touching(k.name) * would_be[k.name] if k.name in would_be
+                 else system.static_loads[k.name])
+        out.add(f"F_c{k.name}", force, "N", "contact_force", f"f_c{k.name}")
     seats = _seat_links(vehicle)
     for link in vehicle.links:
         squeeze = point_height(vehicle, link.lower) - point_height(vehicle, link.upper)

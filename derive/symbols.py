@@ -108,3 +108,9 @@ def position(k: str) -> sp.Symbol:
 def on_bridge(k: str) -> sp.Symbol:
     """`on_k`: 1 while contact k is on the bridge, else 0; runtime data, reported only."""
     return sp.Symbol(f"on_{k}")
+
+
+def touching(k: str) -> sp.Symbol:
+    """`touch_k`: 1 while the tire of contact k touches the road, 0 while its wheel flies;
+    runtime data, constant between the lift-off and touchdown events the engine finds."""
+    return sp.Symbol(f"touch_{k}")

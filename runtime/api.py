@@ -4,7 +4,8 @@ A road is `None` (smooth), an ISO 8608 class letter (`"C"`, with `seed`), or a
 `runtime.road.SampledRoad` built by hand; a rough road gets the same default approach
 (`runtime.defaults.ROUGH_APPROACH`, for the start-up transient to settle) as on the command
 line. A bridge is `None` (the analytic beam of `L`, `E`, `I`, `mu`, `c`), a shipped name
-(`"twospan"`) or a TOML path; traffic runs from a scenario file (`scenario`).
+(`"twospan"`) or a TOML path; traffic runs from a scenario file (`scenario`). `lift_off`
+makes the tires one-sided: the wheels fly and land (docs/LIFTOFF.md).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 from runtime import defaults, traffic
 from runtime.bridge import Bridge, load
+from runtime.chunks import Execution, Failure
 from runtime.model import Model
 from runtime.params import grid, resolve
 from runtime.provision import model_for
@@ -48,9 +50,18 @@ def sweep(vehicle: str = defaults.VEHICLE, *, speeds: Iterable[float] | None = N
           approach: float | None = None, after: float = defaults.AFTER,
           road: SampledRoad | str | None = None, seed: int = defaults.SEED,
           jobs: int | None = None, keep_series: bool = False,
-          bridge: str | None = None) -> list[Result]:
+          bridge: str | None = None, cluster: str | None = None,
+          scheduler: str | None = None, store: str | Path | None = None,
+          resume: bool = False, fail_fast: bool = True,
+          lift_off: bool = False) -> list[Result | Failure]:
     """One crossing per speed (m/s; by default the paper's sweep, `defaults.SWEEP_SPEEDS`);
-    `params` overrides by MODEL.md name (SI)."""
+    `params` overrides by MODEL.md name (SI). `cluster` (`"local:N"`) or `scheduler`
+    (`"tcp://HOST:PORT"`): on a Dask cluster; `store`: a run store folder, `resume` to go on
+    with one (docs/CLUSTER.md). A run that diverges raises, unless not `fail_fast`: then its
+    runtime.chunks.Failure stands in its place."""
+    execution = Execution(cluster=cluster, scheduler=scheduler,
+                          store=None if store is None else Path(store), resume=resume,
+                          fail_fast=fail_fast)
     model = model_for(vehicle, modes)
     base = {**(params or {}), "convective": float(convective)}
     speeds = grid(*defaults.SWEEP_SPEEDS) if speeds is None else speeds
@@ -58,7 +69,8 @@ def sweep(vehicle: str = defaults.VEHICLE, *, speeds: Iterable[float] | None = N
     fe = _bridge(bridge)
     approach, sampled = _road(model, cases, road, seed, dt, approach, after, fe)
     results, _ = run_cases(model, cases, dt=dt, approach=approach, after=after, road=sampled,
-                           keep_series=keep_series, jobs=jobs, bridge=fe)
+                           keep_series=keep_series, jobs=jobs, bridge=fe, execution=execution,
+                           lift_off=lift_off)
     return results
 
 
@@ -68,14 +80,14 @@ def simulate(vehicle: str = defaults.VEHICLE, *, speed: float = defaults.SPEED,
              approach: float | None = None, after: float = defaults.AFTER,
              road: SampledRoad | str | None = None, seed: int = defaults.SEED,
              engine: str = defaults.ENGINE, keep_series: bool = True,
-             bridge: str | None = None) -> Result:
+             bridge: str | None = None, lift_off: bool = False) -> Result:
     """One crossing at `speed` (m/s), with its series unless `keep_series` is false."""
     model = model_for(vehicle, modes)
     values = resolve(model, {**(params or {}), "v": speed, "convective": float(convective)})
     fe = _bridge(bridge)
     approach, sampled = _road(model, [values], road, seed, dt, approach, after, fe)
     return run(model, values, dt=dt, approach=approach, after=after, road=sampled,
-               engine_name=engine, keep_series=keep_series, bridge=fe)
+               engine_name=engine, keep_series=keep_series, bridge=fe, lift_off=lift_off)
 
 
 def run_scenario(path: str | Path, *, modes: int = defaults.MODES, dt: float = defaults.DT,
@@ -95,3 +107,17 @@ def run_scenario(path: str | Path, *, modes: int = defaults.MODES, dt: float = d
         choice = roughness.RoadChoice(spectrum_for(road), (seed,))
         planned = traffic.plan(found, road=roughness.roads_for(choice, lo, hi)[seed], **options)
     return traffic.run(planned, engine)
+
+
+def run_route(path: str | Path, *, pieces: int | None = None, overlap: float | None = None,
+              jobs: int | None = None) -> dict:
+    """A route file (docs/ROUTES.md) driven, nothing written: what `vbi route` puts in
+    route.json, per section and for the whole route (comfort, cycles, DEL, extremes; SI)."""
+    from runtime import route, route_report, route_run
+    from runtime.sweep import default_jobs
+
+    drive = route_run.plan(route.read(path))
+    jobs = jobs or default_jobs()
+    done = route_run.drive_route(drive, pieces=pieces or route_run.default_pieces(drive, jobs),
+                                 overlap=overlap or route_run.OVERLAP, jobs=jobs)
+    return route_report.summary(done, None)

@@ -1,7 +1,10 @@
 """`vbi`: simulate a crossing, sweep speeds or parameters, derive a model, print equations.
 
 Bad input is refused with a message that names the item and what is allowed (exit code 2)
-before anything is written; a run that diverges stops with the time and coordinate (exit 1).
+before anything is written; a crossing that diverges stops with the time and coordinate
+(exit 1). A sweep goes on past a run that diverges, writes the others and lists it, with its
+parameters, in failed.csv (exit 3); with --fail-fast it stops there (exit 1). On a Dask
+cluster and with a run store to resume from: docs/CLUSTER.md.
 """
 
 from __future__ import annotations
@@ -18,7 +21,9 @@ import numpy as np
 from tqdm import tqdm
 
 from runtime import component_loads, defaults, params, roughness, spectra
+from runtime.chunks import Failure
 from runtime.engine import NonFiniteStateError
+from runtime.liftoff import ChatterError
 from runtime.manifest import FORCE_KINDS, ManifestError
 from runtime.model import Model
 from runtime.provision import model_for
@@ -37,6 +42,9 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", type=Path, help="TOML file of parameter values")
     parser.add_argument("--no-convective", action="store_true",
                         help="drop the convective terms of the contact velocity (the paper)")
+    parser.add_argument("--lift-off", action="store_true",
+                        help="one-sided tires: a wheel flies while its tire would pull and "
+                             "lands again (default: the tires never leave the road, the paper's)")
     parser.add_argument("--approach", type=float, default=None,
                         help=f"road before the bridge, m (default {defaults.APPROACH:g}; "
                              f"{defaults.ROUGH_APPROACH:g} on a rough road, so the start-up "
@@ -114,6 +122,19 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--jobs", type=int, default=None, help="threads (default: every core)")
     sw.add_argument("--no-plots", action="store_true")
     sw.add_argument("--seeds", help="Monte Carlo over road seeds: FIRST:LAST or N,M,...")
+    sw.add_argument("--cluster", metavar="local:N",
+                    help="run on a local Dask cluster of N worker processes started for it")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                    help="run on the workers of a running Dask scheduler")
+    sw.add_argument("--store", type=Path, metavar="DIR",
+                    help="keep each finished chunk of runs in DIR (a run store), so that an "
+                         "interrupted sweep can go on with --resume DIR")
+    sw.add_argument("--resume", type=Path, metavar="DIR",
+                    help="go on with the sweep of the run store DIR (give the same command "
+                         "as before); runs it holds are not run again")
+    sw.add_argument("--fail-fast", action="store_true",
+                    help="stop at the first run that diverges (by default it is listed in "
+                         "failed.csv and the sweep goes on)")
     rd = sub.add_parser("road", help="write an ISO 8608 road profile (CSV x, r in m)")
     rd.add_argument("--class", dest="road_class", help="ISO 8608 class A-H")
     rd.add_argument("--gd", type=float, help="G_d(n0) instead of a class, m^3")
@@ -139,6 +160,18 @@ def parser() -> argparse.ArgumentParser:
     eq.add_argument("--format", choices=("latex", "markdown"), default="markdown")
     eq.add_argument("--scenario", type=Path, metavar="FILE.toml",
                     help="the whole system of a scenario's vehicles on the bridge")
+    rt = sub.add_parser("route", help="drive a route of sections (roads, bridges, speeds): "
+                                      "comfort, rainflow, DEL, force series (docs/ROUTES.md)")
+    rt.add_argument("file", type=Path, metavar="FILE.toml", help="the route")
+    rt.add_argument("--out", type=Path, required=True, help="output folder")
+    rt.add_argument("--series-every", type=int, default=1, metavar="N",
+                    help="keep every N-th RK4 step in series.csv and series.parquet")
+    rt.add_argument("--pieces", type=int, default=None,
+                    help="pieces run at once (default: one per job on a route of 20 km or more)")
+    rt.add_argument("--overlap", type=float, default=None,
+                    help="metres a piece drives uncounted before its cut (default 1000)")
+    rt.add_argument("--jobs", type=int, default=None, help="threads (default: every core)")
+    rt.add_argument("--no-plots", action="store_true")
     return top
 
 
@@ -172,11 +205,12 @@ def speed_of(args) -> float:
 
 
 @contextmanager
-def progress_bar(total: int, label: str) -> Iterator[Callable[[int], None]]:
-    """`advance(n)` for `total` runs: a bar with rate and time left on stderr when stderr is a
-    terminal, silence otherwise. Batches finish on worker threads, hence the lock."""
+def progress_bar(total: int, label: str, unit: str = "run") -> Iterator[Callable[[int], None]]:
+    """`advance(n)` for `total` runs (or other `unit`s): a bar with rate and time left on
+    stderr when stderr is a terminal, silence otherwise. Batches finish on worker threads,
+    hence the lock."""
     lock = threading.Lock()
-    with tqdm(total=total, desc=label, unit="run", file=sys.stderr,
+    with tqdm(total=total, desc=label, unit=unit, file=sys.stderr,
               disable=not sys.stderr.isatty()) as bar:
         def advance(n: int) -> None:
             with lock:
@@ -237,6 +271,9 @@ def cmd_simulate(args) -> int:
     if args.scenario is not None:
         if args.at is not None:
             raise params.InputError("--at is for one vehicle; it does not apply to --scenario")
+        if args.lift_off:
+            raise params.InputError("--lift-off is for one vehicle; it does not apply to "
+                                    "--scenario")
         return cmd_scenario(args)
     model = model_for(args.vehicle, args.modes)
     values = values_for(model, args)
@@ -247,7 +284,7 @@ def cmd_simulate(args) -> int:
     choice = choice_from_args(args)
     approach, road, extra = road_of_run(args, model, [values], choice)
     result = run(model, values, dt=args.dt, approach=approach, after=args.after,
-                 road=road, engine_name=args.engine, bridge=bridge)
+                 road=road, engine_name=args.engine, bridge=bridge, lift_off=args.lift_off)
     return write_crossing(args, result, bridge, at, extra)
 
 
@@ -278,6 +315,8 @@ def write_crossing(args, result, bridge, at, extra: dict) -> int:
               f"(x = {loss['x_start']:.2f}-{loss['x_end']:.2f} m), F_min {loss['F_min']:.0f} N")
     if result.contact_loss:
         print(f"note: {roughness.CONTACT_NOTE}")
+    for k, flown in result.lift_offs().items() if result.flights is not None else ():
+        print(lift_off_line(k, flown))
     print(f"wrote {args.out}/" + ", ".join([*written, *(f.name for f in figures)]))
     return 0
 
@@ -297,6 +336,15 @@ def write_spectra(args, result, figures: list, title: str) -> list[str]:
     print(f"acceleration spectra ({info['window']}, resolution {info['resolution_hz']:.3g} Hz),"
           f" highest lines: {lines}")
     return ["spectra.csv", "spectra.json"]
+
+
+def lift_off_line(contact: str, flown: dict) -> str:
+    """One tire's lift-offs in a line (runtime.liftoff.summary)."""
+    if not flown["lift_offs"]:
+        return f"lift-off, axle {contact}: none, the tire stayed on the road"
+    return (f"lift-off, axle {contact}: {flown['lift_offs']} flights, the first at "
+            f"{flown['t_first']:.4f} s, {flown['flight_time']:.4f} s in flight, the longest "
+            f"{flown['longest']:.4f} s")
 
 
 def effects_title(result, analysis) -> str:
@@ -451,7 +499,11 @@ def cmd_sweep(args) -> int:
     from runtime.files import write_atomic
     from runtime.sweep import run_cases
 
+    execution = execution_of(args)
     if args.scenario is not None:
+        if args.lift_off:
+            raise params.InputError("--lift-off is for one vehicle; it does not apply to "
+                                    "--scenario")
         return cmd_scenario_sweep(args)
     model = model_for(args.vehicle, args.modes)
     base = values_for(model, args)
@@ -474,20 +526,29 @@ def cmd_sweep(args) -> int:
     if choice is not None and args.seeds:
         if args.daf:
             raise params.InputError("--daf needs one road per run; it does not apply to --seeds")
+        if args.lift_off:
+            raise params.InputError("--lift-off does not apply to --seeds; sweep one road "
+                                    "(--road with --seed) at a time")
         roughness.warn_time_step(choice, [c["v"] for c in cases], args.dt)
         approach = approach_for(args, choice)
-        return monte_carlo(args, model, cases, choice, approach, varied, unit)
+        return monte_carlo(args, model, cases, choice, approach, varied, unit, execution)
     approach, road, extra = road_of_run(args, model, cases, choice)
     bridge, dafs = bridge_of(args), None
     options = {"dt": args.dt, "approach": approach, "after": args.after, "road": road,
-               "engine_name": args.engine, "jobs": args.jobs, "comfort": args.comfort}
+               "engine_name": args.engine, "jobs": args.jobs, "comfort": args.comfort,
+               "lift_off": args.lift_off}
     with progress_bar(len(cases), "sweep") as progress:
         if args.daf or args.keep_series:
             results, seconds, dafs = daf_sweep(model, cases, keep_series=args.keep_series,
                                                bridge=bridge, progress=progress, **options)
         else:
             results, seconds = run_cases(model, cases, keep_series=False, progress=progress,
-                                         bridge=bridge, **options)
+                                         bridge=bridge, execution=execution, **options)
+    failed = [r for r in results if isinstance(r, Failure)]
+    results = [r for r in results if not isinstance(r, Failure)]
+    report_failures(args.out, failed, len(failed) + len(results), [varied])
+    if not results:
+        return 3
     resonant = resonance_of(model, results[0]) if dafs and varied == "v" else None
     if resonant is not None:
         extra = {**extra, "resonance": resonant}
@@ -495,6 +556,9 @@ def cmd_sweep(args) -> int:
     losses = sum(r.contact_loss_count() > 0 for r in results)
     if losses:
         print(f"{losses} runs with contact loss (F_c < 0); {roughness.CONTACT_NOTE}")
+    if args.lift_off:
+        print(f"{sum(bool(r.flights) for r in results)} runs with a wheel in flight "
+              "(lift-off: columns lift_offs, flight_time)")
     if args.keep_series:
         for i, result in enumerate(results):
             write_atomic(args.out / "series" / f"run_{i:04d}.csv", report.timeseries(result))
@@ -519,7 +583,51 @@ def cmd_sweep(args) -> int:
                                         + (", comfort.png" if comfort else ""))
     print(f"{len(results)} runs, {steps} RK4 steps in {seconds:.3f} s; wrote {args.out}/"
           f"sweep.csv, sweep.json" + figures)
-    return 0
+    return 3 if failed else 0
+
+
+def execution_of(args):
+    """Where `vbi sweep` runs (runtime.chunks.Execution): threads, a cluster, a store."""
+    from runtime.chunks import Execution
+
+    if args.store is not None and args.resume is not None:
+        raise params.InputError("give --store DIR (start a run store, or go on with it) or "
+                                "--resume DIR (go on with one), not both")
+    elsewhere = args.cluster is not None or args.scheduler is not None
+    if elsewhere and args.jobs is not None:
+        raise params.InputError("--jobs sets this machine's threads; on a cluster each worker "
+                                "runs one chunk at a time (--cluster local:N sets N)")
+    if (elsewhere or args.store or args.resume) and (args.daf or args.keep_series
+                                                      or args.scenario):
+        raise params.InputError("--daf, --keep-series and --scenario run on this machine's "
+                                "threads; they do not apply to --cluster, --scheduler, "
+                                "--store or --resume")
+    return Execution(cluster=args.cluster, scheduler=args.scheduler,
+                     store=args.resume or args.store, resume=args.resume is not None,
+                     fail_fast=args.fail_fast)
+
+
+FAILURES_SHOWN = 10   # diverged runs listed on stderr; failed.csv has them all
+
+
+def report_failures(out: Path, failed: list, runs: int, keys: list[str],
+                    seeds: list[int] | None = None) -> None:
+    """The runs that diverged: a line each on stderr (the first few) and failed.csv (run,
+    the seed of its road if any, `keys`, time and coordinate); no failed.csv if none did."""
+    from runtime.files import csv_text, write_atomic
+
+    if not failed:
+        (out / "failed.csv").unlink(missing_ok=True)  # from an earlier sweep into `out`
+        return
+    header = ["run", *(["seed"] if seeds else []), *keys, "t", "coordinate"]
+    rows = ([f.run, *([seeds[f.run]] if seeds else []), *(repr(f.values[k]) for k in keys),
+             repr(f.t), f.coordinate] for f in failed)
+    write_atomic(out / "failed.csv", csv_text(header, rows))
+    for f in failed[:FAILURES_SHOWN]:
+        print(f"vbi: {f.message(keys)}", file=sys.stderr)
+    more = f" (the first {FAILURES_SHOWN} above)" if len(failed) > FAILURES_SHOWN else ""
+    print(f"vbi: {len(failed)} of {runs} runs diverged{more}; they are not in the results, "
+          f"{out}/failed.csv lists them", file=sys.stderr)
 
 
 def coach_length(vehicle: str) -> float | None:
@@ -542,14 +650,20 @@ def resonance_of(model: Model, result) -> dict | None:
 
 
 def monte_carlo(args, model: Model, cases: list[dict], choice, approach: float, varied: str,
-                unit: str) -> int:
+                unit: str, execution) -> int:
     """`vbi sweep --seeds`: every case on every seed's road; statistics per case."""
     if args.road_file is not None:
         raise params.InputError("--seeds needs a generated road (--road or --road-gd)")
     with progress_bar(len(cases) * len(choice.seeds), "monte carlo") as progress:
         pairs, seconds = roughness.monte_carlo(
             model, cases, choice, dt=args.dt, approach=approach, after=args.after,
-            engine_name=args.engine, jobs=args.jobs, progress=progress)
+            engine_name=args.engine, jobs=args.jobs, progress=progress, execution=execution)
+    failed = [r for _, r in pairs if isinstance(r, Failure)]
+    pairs = [(seed, r) for seed, r in pairs if not isinstance(r, Failure)]
+    report_failures(args.out, failed, len(failed) + len(pairs), [varied],
+                    [seed for seed in choice.seeds for _ in cases])
+    if not pairs:
+        return 3
     stats = roughness.write_monte_carlo(pairs, varied, seconds, choice, args.out)
     if not args.no_plots:
         plotting().monte_carlo_figure(stats, model.manifest.outputs_of(*FORCE_KINDS), varied,
@@ -559,7 +673,7 @@ def monte_carlo(args, model: Model, cases: list[dict], choice, approach: float, 
     print(f"{len(pairs)} runs ({len(choice.seeds)} seeds x {len(cases)}) in {seconds:.3f} s; "
           f"{losses} with contact loss ({roughness.CONTACT_NOTE}); wrote {args.out}/sweep.csv, "
           f"sweep.json, runs.csv" + ("" if args.no_plots else ", sweep.png"))
-    return 0
+    return 3 if failed else 0
 
 
 def cmd_derive(args) -> int:
@@ -675,9 +789,17 @@ def cmd_vehicle(args) -> int:
     return 0
 
 
+def cmd_route(args) -> int:
+    """`vbi route FILE.toml`: runtime.route_report."""
+    from runtime import route_report
+
+    return route_report.command(args, progress_bar)
+
+
 COMMANDS = {"simulate": cmd_simulate, "sweep": cmd_sweep, "derive": cmd_derive,
             "equations": cmd_equations, "road": cmd_road, "vehicles": cmd_vehicles,
-            "vehicle": cmd_vehicle}
+            "vehicle": cmd_vehicle, "route": cmd_route}
+
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -687,9 +809,14 @@ def main(argv: list[str] | None = None) -> int:
     except (params.InputError, ManifestError) as err:
         print(f"vbi: error: {err}", file=sys.stderr)
         return 2
-    except NonFiniteStateError as err:
+    except (NonFiniteStateError, ChatterError) as err:
         print(f"vbi: the run diverged: {err}; nothing written", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        store = getattr(args, "store", None) or getattr(args, "resume", None)
+        kept = f"; the finished chunks are in {store}: go on with --resume {store}" if store else ""
+        print(f"vbi: interrupted{kept}", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

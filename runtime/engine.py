@@ -6,16 +6,19 @@ parameters, its motion (the reference point `u(t)` as constant-acceleration segm
 direction and its initial state; the bridge its modes (`runtime.modal`). Filters (`Filter`,
 the ride-comfort weightings of `runtime.ride`) may ride along. The run's state is every
 vehicle's state in turn, then the bridge's `eta`, then `eta'`, then each filter's; its outputs
-every vehicle's, then the bridge's, then each filter's.
+every vehicle's, then the bridge's, then each filter's. With `lift_off` the tires are
+one-sided (runtime.liftoff): the engines find where each wheel lifts off and touches down.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import pairwise
 
 import numpy as np
 
+from runtime import liftoff
 from runtime.manifest import rate_of
 from runtime.modal import BridgeModes
 from runtime.model import Model
@@ -45,6 +48,11 @@ class VehicleRun:
     def positions(self, t: float) -> np.ndarray:
         """Every contact's position on the bridge coordinate (m)."""
         return self.motion(t)[0] + self.direction * self.offsets
+
+    @cached_property
+    def n_tires(self) -> int:
+        """Its contacts that can lift off (runtime.liftoff.tires)."""
+        return len(liftoff.tires(self.model))
 
 
 @dataclass(frozen=True)
@@ -80,6 +88,10 @@ class Case:
     n_steps: int
     events: tuple[float, ...] = ()   # times the state derivative jumps (s), ascending
     filters: tuple[Filter, ...] = ()
+    # the whole run's state at t = 0 (a run continued from another's end); None: the
+    # vehicles' x_init with the bridge and the filters at rest
+    x_start: np.ndarray | None = None
+    lift_off: bool = False           # one-sided tires; False: they never leave the road
 
     @property
     def bridge_at(self) -> int:
@@ -96,6 +108,12 @@ class Case:
         return (sum(len(v.model.outputs) for v in self.vehicles) + len(self.bridge.outputs)
                 + len(self.filters))
 
+    @property
+    def switch_room(self) -> int:
+        """How many tire switches a lift-off run logs at most: one per tire and step (more
+        is a contact that chatters); none without lift-off."""
+        return sum(v.n_tires for v in self.vehicles) * (self.n_steps + 1) if self.lift_off else 0
+
     def state_at(self) -> list[int]:
         """Where each vehicle's state starts in the run's state."""
         return list(np.cumsum([0] + [len(v.x_init) for v in self.vehicles])[:-1])
@@ -109,6 +127,8 @@ class Case:
         return list(np.cumsum([start] + [f.order + 2 for f in self.filters])[:-1])
 
     def x_init(self) -> np.ndarray:
+        if self.x_start is not None:
+            return np.asarray(self.x_start, dtype=float)
         return np.concatenate([*(v.x_init for v in self.vehicles),
                                np.zeros(2 * self.bridge.n_modes),
                                np.zeros(sum(f.order + 2 for f in self.filters))])
@@ -129,6 +149,9 @@ class Integration:
     peaks: np.ndarray            # outputs x (max, t_max, min, t_min)
     dips: np.ndarray             # times each output went below zero
     final: np.ndarray | None = None   # the state at the end of the run
+    # lift-off: each tire switch, rows t (s), tire (among the run's, vehicle by vehicle),
+    # touch flag after (0: lift-off, 1: touchdown)
+    switches: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
 def prefixed(case: Case, k: int, name: str) -> str:
@@ -201,16 +224,18 @@ def advance(rate, t: float, end: float, dt: float, x: np.ndarray, k1: np.ndarray
 
 
 def contact_data(vehicle: VehicleRun, bridge: BridgeModes, road: SampledRoad | None,
-                 t: float) -> tuple[np.ndarray, np.ndarray]:
-    """The contact data `s` (mode shapes, slopes, positions, flags, speed, acceleration
-    forward; the manifest's `contact_data` order) and the road inputs `r` of one vehicle at t."""
+                 t: float, touch: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The contact data `s` (mode shapes, slopes, positions, on-bridge flags, the tires'
+    `touch` flags, every tire touching by default, speed, acceleration forward; the
+    manifest's `contact_data` order) and the road inputs `r` of one vehicle at t."""
     _, speed, accel = vehicle.motion(t)
     xi = vehicle.positions(t)
     shapes = [bridge.at(x) for x in xi]
     phi = np.concatenate([shape for shape, _ in shapes])
     dphi = np.concatenate([slope for _, slope in shapes])
     on = ((bridge.x_left <= xi) & (xi <= bridge.x_right)).astype(float)
-    return (np.concatenate([phi, dphi, xi, on, [speed, vehicle.direction * accel]]),
+    touch = np.ones(vehicle.n_tires) if touch is None else touch
+    return (np.concatenate([phi, dphi, xi, on, touch, [speed, vehicle.direction * accel]]),
             road_inputs(road, xi))
 
 
@@ -231,17 +256,42 @@ def weigh(case: Case, x: np.ndarray, dx: np.ndarray, y: np.ndarray | None) -> No
             y[out] = a
 
 
+def tire_flags(case: Case) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Every tire's touch flag in the run (1: touching), and each vehicle's share, a view."""
+    touch = np.ones(sum(v.n_tires for v in case.vehicles))
+    ends = np.cumsum([0] + [v.n_tires for v in case.vehicles])
+    return touch, [touch[a:b] for a, b in pairwise(ends)]
+
+
+def would_be_forces(case: Case, flags: list[np.ndarray], t: float,
+                    x: np.ndarray) -> np.ndarray:
+    """Every tire's would-be force `P` (N, vbi_touch) at (t, x), vehicle by vehicle."""
+    e = x[case.bridge_at:case.bridge_at + 2 * case.bridge.n_modes]
+    out = []
+    for vehicle, at, touch in zip(case.vehicles, case.state_at(), flags, strict=True):
+        if not vehicle.n_tires:
+            continue
+        s, r = contact_data(vehicle, case.bridge, case.road, t, touch)
+        f = vehicle.model.function
+        k = f("vbi_pre")(vehicle.p)
+        force = f("vbi_touch")(x[at:at + len(vehicle.x_init)], e, r, vehicle.p, s, k,
+                               f("vbi_time")(vehicle.p, k, s))
+        out.append(np.asarray(force, dtype=float).ravel())
+    return np.concatenate(out) if out else np.zeros(0)
+
+
 def integrate(case: Case, dt: float, keep_series: bool) -> Integration:
     """RK4 from the case's initial state in Python; slow, but independent of the C loop."""
     bridge, n, at_e = case.bridge, case.bridge.n_modes, case.bridge_at
     starts, outs = case.state_at(), case.output_at()
     at_yb = case.n_y - len(case.filters) - len(bridge.outputs)
+    touch, flags = tire_flags(case)
 
     def evaluate(t: float, x: np.ndarray, report: bool = False):
         e = x[at_e:at_e + 2 * n]
         dx, q, y = np.empty_like(x), np.zeros(n), np.empty(case.n_y)
-        for vehicle, at, out_at in zip(case.vehicles, starts, outs, strict=True):
-            s, r = contact_data(vehicle, bridge, case.road, t)
+        for vehicle, at, out_at, own in zip(case.vehicles, starts, outs, flags, strict=True):
+            s, r = contact_data(vehicle, bridge, case.road, t, own)
             xv = x[at:at + len(vehicle.x_init)]
             xvdot, load = vehicle.model.function("vbi_f")(xv, e, r, vehicle.p, s)
             dx[at:at + len(xv)] = np.asarray(xvdot, dtype=float).ravel()
@@ -261,16 +311,31 @@ def integrate(case: Case, dt: float, keep_series: bool) -> Integration:
     def rate(t: float, x: np.ndarray) -> np.ndarray:
         return evaluate(t, x)[0]
 
+    def forces(t: float, x: np.ndarray) -> np.ndarray:
+        return would_be_forces(case, flags, t, x)
+
+    def substeps(t0: float, to: float, x0: np.ndarray, k0: np.ndarray) -> np.ndarray:
+        return advance(rate, t0, to, dt, x0, k0, case.events)
+
     x = case.x_init()
     states = np.empty((case.n_steps + 1, len(x)))
     outputs = np.empty((case.n_steps + 1, case.n_y))
+    log: list[tuple[float, float, float]] = []
+    if case.lift_off:  # a tire already pulling at the start starts flying
+        force = forces(0.0, x)
+        liftoff.switch(touch, force, 0.0, log, case.switch_room)
     for step in range(case.n_steps + 1):
         t = step * dt
         k1, outputs[step] = evaluate(t, x, report=True)
         states[step] = x
         if step == case.n_steps:
             break
-        x = advance(rate, t, (step + 1) * dt, dt, x, k1, case.events)
+        if case.lift_off:
+            x, force = liftoff.advance_switching(substeps, rate, forces, touch, t,
+                                                 (step + 1) * dt, dt, x, k1, force, log,
+                                                 case.switch_room)
+        else:
+            x = substeps(t, (step + 1) * dt, x, k1)
         bad = ~np.isfinite(x)
         if bad.any():
             raise NonFiniteStateError((step + 1) * dt, state_names(case)[int(np.argmax(bad))])
@@ -284,4 +349,4 @@ def integrate(case: Case, dt: float, keep_series: bool) -> Integration:
     final = states[-1].copy()
     if not keep_series:
         states = outputs = None
-    return Integration(states, outputs, peaks, dips, final)
+    return Integration(states, outputs, peaks, dips, final, np.array(log).reshape(-1, 3))

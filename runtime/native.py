@@ -6,6 +6,10 @@ any mix of vehicles. ctypes lets go of the GIL during the call, so threads run i
 
 The interface (structures, status codes, prototypes) is written once, in `vbi.h`; the ctypes
 side is read from that header at import, so there is nothing to keep in sync by hand.
+
+Where the machine has a SIMD unit (runtime.lanes), both libraries carry lanes too: `lanes.c`
+in the engine's, the model's functions over lanes in the model's; several runs of one shape
+in one call then run side by side (docs/LANES.md).
 """
 
 from __future__ import annotations
@@ -25,11 +29,16 @@ from typing import Any
 
 import numpy as np
 
+from runtime import lanes
 from runtime.engine import Case, Integration, NonFiniteStateError, state_names
+from runtime.liftoff import ChatterError
 from runtime.modal import BridgeModes
 from runtime.model import cache_root
 
 RK4_SOURCE = Path(__file__).with_name("rk4.c")
+LANES_SOURCE = Path(__file__).with_name("lanes.c")
+ONE_LANE_SOURCE = Path(__file__).with_name("lanes_one.c")
+LANES_HEADER = Path(__file__).with_name("lanes.h")
 PLACES = Path(__file__).with_name("places.h")
 TABLE_SOURCE = Path(__file__).with_name("model_table.c")
 HEADER = Path(__file__).with_name("vbi.h")
@@ -221,12 +230,14 @@ def library_path(name: str, sources: list[Path], cc: str, flags: tuple[str, ...]
     return cache_root() / "native" / f"{name}_{digest.hexdigest()[:16]}.so"
 
 
-def _build(name: str, sources: list[Path], includes: list[Path]) -> ctypes.CDLL:
-    """Compile the C files among `sources` into the cache (once) and load the library."""
+def _build(name: str, sources: list[Path], includes: list[Path],
+           extra: tuple[str, ...] = ()) -> ctypes.CDLL:
+    """Compile the C files among `sources` into the cache (once) and load the library;
+    `extra` options after the others (the lanes')."""
     cc = compiler()
     if cc is None:
         raise CompilerMissingError("no C compiler found (set $CC)")
-    flags = (*BASE_FLAGS, *OPT_FLAGS)
+    flags = (*BASE_FLAGS, *OPT_FLAGS, *extra)
     target = library_path(name, sources, cc, flags)
     if not target.exists():
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -257,9 +268,11 @@ def _declare(lib: ctypes.CDLL, *names: str) -> ctypes.CDLL:
 
 @cache
 def engine_library() -> ctypes.CDLL:
-    """The time loop, `rk4.c`, compiled once for every model."""
-    return _declare(_build("engine", [RK4_SOURCE, HEADER, PLACES], [HEADER.parent]),
-                    "vbi_integrate", "vbi_integrate_many")
+    """The time loops, `rk4.c` and `lanes.c`, compiled once for every model."""
+    sources = [RK4_SOURCE, LANES_SOURCE, ONE_LANE_SOURCE, HEADER, PLACES, LANES_HEADER]
+    return _declare(_build("engine", sources, [HEADER.parent], lanes.flags()),
+                    "vbi_integrate", "vbi_integrate_many", "vbi_lane_width",
+                    "vbi_integrate_lanes")
 
 
 @dataclass(frozen=True)
@@ -272,9 +285,15 @@ class NativeModel:
 
 @cache
 def library(folder: Path) -> NativeModel:
-    """The compiled model in `folder` (model.c with model_table.c), built on first use."""
+    """The compiled model in `folder` (model.c with model_table.c, and its functions over
+    lanes where the machine and the model have them), built on first use."""
     sources = [TABLE_SOURCE, HEADER, folder / "model.c", folder / "model.h"]
-    lib = _declare(_build(folder.name, sources, [HEADER.parent, folder]), "vbi_model_functions")
+    includes, extra, over_lanes = [HEADER.parent, folder], (), lanes.model_header(folder)
+    if over_lanes is not None:
+        sources += [LANES_HEADER, over_lanes]
+        includes.append(over_lanes.parent)
+        extra = lanes.flags()
+    lib = _declare(_build(folder.name, sources, includes, extra), "vbi_model_functions")
     table = _Model()
     lib.vbi_model_functions(ctypes.byref(table))
     return NativeModel(lib, table)
@@ -291,17 +310,43 @@ def integrate(case: Case, dt: float, keep_series: bool) -> Integration:
 
 def integrate_many(cases: list[Case], dt: float, keep_series: bool) -> list[Integration]:
     """Several runs in one native call, without the GIL; the first that failed raises."""
+    done = integrate_each(cases, dt, keep_series)
+    for outcome in done:
+        if isinstance(outcome, NonFiniteStateError):
+            raise outcome
+    return done
+
+
+def integrate_each(cases: list[Case], dt: float,
+                   keep_series: bool) -> list[Integration | NonFiniteStateError]:
+    """Several runs in one native call, without the GIL; a run that diverged gives, in its
+    place, the error it stopped with (the engine runs every case whatever the others do)."""
     lib = engine_library()
     prepared = [_prepare(case, dt, keep_series) for case in cases]
     runs = (_Run * len(prepared))(*(run for run, _, _ in prepared))
     status = (ctypes.c_int * len(prepared))()
-    lib.vbi_integrate_many(runs, len(prepared), status)
-    for code, run, case in zip(status, runs, cases, strict=True):
+    _integrate(lib, runs, status)
+    done: list[Integration | NonFiniteStateError] = []
+    for code, run, case, (_, integration, _) in zip(status, runs, cases, prepared, strict=True):
         if code == Status.VBI_NOT_FINITE:
-            raise NonFiniteStateError(run.fail_t, state_names(case)[run.fail_i])
-        if code != Status.VBI_OK:
+            done.append(NonFiniteStateError(run.fail_t, state_names(case)[run.fail_i]))
+        elif code == Status.VBI_CHATTER:
+            raise ChatterError(run.fail_t, case.switch_room)
+        elif code != Status.VBI_OK:
             raise RuntimeError(f"the native engine failed with status {describe(code)}")
-    return [integration for _, integration, _ in prepared]
+        else:
+            integration.switches = integration.switches[:run.n_switches]
+            done.append(integration)
+    return done
+
+
+def _integrate(lib: ctypes.CDLL, runs, status) -> None:
+    """The runs side by side in SIMD lanes where the machine, the runs and `$VBI_LANES`
+    allow (runtime.lanes), else one after another; their statuses into `status`."""
+    if len(runs) > 1 and lanes.enabled() and lib.vbi_lane_width() > 0:
+        lib.vbi_integrate_lanes(runs, len(runs), status)
+    else:
+        lib.vbi_integrate_many(runs, len(runs), status)
 
 
 def _array(values, held: list) -> ctypes.POINTER:
@@ -358,6 +403,7 @@ def _prepare(case: Case, dt: float,
     final = np.empty(n_x)
     peaks = np.empty((n_y, 4))
     dips = np.zeros(n_y, dtype=np.int_)
+    switches = np.empty((case.switch_room, 3))
     road = case.road
     road_struct = _filled(_Road, x_start=0.0, dx=1.0, n=0, r=None, s=None)
     if road is not None:
@@ -371,5 +417,7 @@ def _prepare(case: Case, dt: float,
                   n_filters=len(case.filters), n_x=n_x, n_y=n_y,
                   x_init=_array(case.x_init(), held), states=_pointer(states),
                   outputs=_pointer(outputs), x_end=_pointer(final), peaks=_pointer(peaks),
-                  dips=_pointer(dips, ctypes.c_long), fail_t=0.0, fail_i=-1)
-    return run, Integration(states, outputs, peaks, dips, final), held
+                  dips=_pointer(dips, ctypes.c_long), fail_t=0.0, fail_i=-1,
+                  lift_off=int(case.lift_off), switches=_pointer(switches),
+                  n_switch_max=case.switch_room, n_switches=0)
+    return run, Integration(states, outputs, peaks, dips, final, switches), held

@@ -79,6 +79,78 @@ static inline void motion_at(const vbi_vehicle *v, long *segment, double t, doub
     *accel = seg[3];
 }
 
+/* Once per run, on the analytic bridge: each of a vehicle's K contacts' phase from the first
+ * one's, as cos and sin, from its contact offsets (m). */
+static inline void contact_shifts(const vbi_bridge *b, const vbi_vehicle *v, long K,
+                                  const double *offsets, double *cos_shift, double *sin_shift) {
+    const double wave = PI / (b->x_right - b->x_left);
+    for (long k = 0; k < K; ++k) {
+        const double shift = wave * v->direction * (offsets[k] - offsets[0]);
+        cos_shift[k] = cos(shift);
+        sin_shift[k] = sin(shift);
+    }
+}
+
+/* Where a vehicle's K contacts are at t and what is under them, as its contact data hold it
+ * (its manifest's layout): into xi the K positions (m), then the K on-bridge flags (1 or 0);
+ * into speed the speed u' (m/s, signed), then the acceleration forward (m/s^2); into r the
+ * road inputs (r_k, dr_k per contact) and, on the analytic bridge, into phase sin and cos of
+ * the first contact's phase. The mode shapes at the contacts follow from these (analytic_at
+ * from the phase by angle addition, tabulated_at from xi). segment is the motion segment
+ * last used. */
+static inline void contact_places(const vbi_bridge *b, const vbi_road *road,
+                                  const vbi_vehicle *v, long K, const double *offsets,
+                                  long *segment, double t, double *xi, double *speed,
+                                  double *r, double *phase) {
+    double u, *on = xi + K, accel;
+    motion_at(v, segment, t, &u, speed, &accel);
+    speed[1] = v->direction * accel;  /* forward, for the load transfer */
+    phase[0] = 0.0;
+    phase[1] = 1.0;
+    if (!b->tabulated) {
+        const double wave = PI / (b->x_right - b->x_left);
+        const double angle = wave * (u + v->direction * offsets[0] - b->x_left);
+        phase[0] = sin(angle);
+        phase[1] = cos(angle);
+    }
+    for (long k = 0; k < K; ++k) {
+        xi[k] = u + v->direction * offsets[k];
+        on[k] = b->x_left <= xi[k] && xi[k] <= b->x_right;
+        road_at(road, xi[k], &r[2 * k], &r[2 * k + 1]);
+    }
+}
+
+/* Where a step of length dt from t to end is split around the events (times the state
+ * derivative jumps, ascending): a bridging piece 2e-6 dt long across each, so RK4 never
+ * straddles a jump. The pieces' starts into at and their lengths into h (at most
+ * 2 n_events + 1 of each); returns their number. The first piece starts at t; the last ends
+ * at end, exactly, since its start is at least end / 2. */
+static inline long step_pieces(const double *events, long n_events, double dt, double t,
+                               double end, double *at, double *h) {
+    const double gap = 1e-6 * dt;
+    double from = t;
+    long m = 0;
+    for (long e = 0; e < n_events; ++e) {
+        /* the events of other steps, sooner than fmax and fmin would tell */
+        if (events[e] - gap >= end) break;
+        if (events[e] + gap <= from) continue;
+        const double lo = fmax(from, events[e] - gap), hi = fmin(end, events[e] + gap);
+        if (hi <= from || lo >= end) continue;
+        if (lo > from) {
+            at[m] = from;
+            h[m++] = lo - from;
+        }
+        at[m] = lo;
+        h[m++] = hi - lo;
+        from = hi;
+    }
+    if (from < end) {
+        at[m] = from;
+        h[m++] = end - from;
+    }
+    return m;
+}
+
 /* The bridge outputs D eta + A eta'' into y. */
 static inline void bridge_outputs(const vbi_bridge *b, const double *eta, const double *eta_dd,
                            double *y) {

@@ -61,6 +61,7 @@ def metadata(result: Result) -> dict:
     m = result.model
     return {"vehicle": m.manifest.vehicle, "model": m.name, "modes": m.modes,
             "dt": result.dt, "convective": bool(result.params["convective"]),
+            "lift_off": result.flights is not None,
             "engine": result.engine, "t_end": result.crossing.t_end,
             "rk4_steps": result.crossing.n_steps, "parameters": result.params,
             "bridge": result.bridge.description,
@@ -69,14 +70,25 @@ def metadata(result: Result) -> dict:
                          "numpy": np.__version__}}
 
 
+def contact(result: Result) -> dict:
+    """How the tires met the road: kept on it (the paper's), with the intervals where a real
+    wheel would lift off; or one-sided, with each tire's lift-offs and every flight."""
+    if result.flights is None:
+        return {"contact_loss": result.contact_loss,
+                "contact_kept": "the model keeps the tires on the road (the paper's "
+                                "assumption); intervals with F_c < 0 are where a real wheel "
+                                "would lift off"}
+    return {"lift_off": result.lift_offs(), "flights": result.flights,
+            "contact_one_sided": "the tires push but never pull: a wheel flies while its "
+                                 "would-be force is below zero (docs/LIFTOFF.md)"}
+
+
 def summary(result: Result) -> dict:
     peaks = result.peaks()
     contacts = result.outputs_of("contact_force")
     return {"peaks": {o.name: peaks[o.name] for o in peaked(result)},
             "static_axle_loads": {o.static: result.constants[o.static] for o in contacts},
-            "contact_loss": result.contact_loss,
-            "contact_kept": "the model keeps the tires on the road (the paper's assumption); "
-                            "intervals with F_c < 0 are where a real wheel would lift off",
+            **contact(result),
             "comfort": ride.summary(result),
             "metadata": metadata(result)}
 
@@ -101,6 +113,9 @@ def sweep_row(result: Result, varied: str) -> dict[str, float]:
         row[column] = max(abs(peak["max"]), abs(peak["min"])) if stat == "absmax" else peak[stat]
     row["contact_loss"] = int(result.contact_loss_count() > 0)
     row["contact_loss_count"] = result.contact_loss_count()  # intervals with F_c < 0
+    if result.flights is not None:  # lift-off: the flights of every wheel, their time (s)
+        row["lift_offs"] = len(result.flights)
+        row["flight_time"] = sum(f["t_end"] - f["t_start"] for f in result.flights)
     row.update(ride.row(result))  # a_w_<channel>, ISO 2631-1 r.m.s. over the run (m/s^2)
     return row
 

@@ -23,6 +23,15 @@
  * acceleration may jump between motion segments: the state derivative jumps there. A step
  * holding such an event is split at it, with a bridging substep of a few nanoseconds across
  * the jump: RK4 then never straddles a jump and keeps its fourth order.
+ *
+ * With lift_off, a tire pushes but never pulls. Its would-be force P (vbi_touch, the same
+ * continuous function of the state whether it touches or flies) is looked at after every
+ * step: where a touching tire's P fell below zero, or a flying one's rose above it, the
+ * step is integrated again from its start to the event, found by Illinois' regula falsi on
+ * the length of a fresh substep, the tire switches (its touch flag in s), and the step goes
+ * on from there; the earliest event first, as often as events come. The force is zero at
+ * both events, so the state derivative is continuous there but not its own derivative: RK4
+ * across one would fall to second order, split at it keeps its fourth.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -33,7 +42,9 @@
 
 /* One vehicle's share of the workspace. The contact data s are laid out as the model's
  * manifest says: phi_i at each contact (K x n), their slopes (K x n), the K positions, the
- * K on-bridge flags (1 or 0), the speed u' (m/s, signed), the acceleration forward (m/s^2). */
+ * K on-bridge flags (1 or 0), the touch flags of its n_touch tires (1: touching, 0: flying;
+ * only the switching changes them), the speed u' (m/s, signed), the acceleration forward
+ * (m/s^2). */
 typedef struct {
     const vbi_vehicle *v;
     const vbi_model *m;
@@ -48,6 +59,11 @@ typedef struct {
     double *sin_shift;
     long *element;        /* tabulated bridge: the node interval each contact was last in */
     long segment;         /* the motion segment last used */
+    double *touch;        /* lift-off: its tires' touch flags, in s */
+    long tire_at;         /* where its tires start among the run's */
+    double *force;        /* its tires' would-be forces P (N) as last evaluated */
+    double *force0;       /* at the start of the interval being integrated */
+    double *force1;       /* at its end */
 } vehicle_space;
 
 typedef struct {
@@ -66,6 +82,8 @@ typedef struct {
     long *cols, *rows;
     double g_time;        /* the time the contact data and g were last made for */
     double *k1, *k2, *k3, *k4, *tmp, *y, *q;
+    double *x0, *k0, *xt; /* lift-off: an interval's start state and derivative, a trial */
+    double *piece_at, *piece_h; /* a step's pieces between events (places.h step_pieces) */
 } workspace;
 
 static void grow(vbi_int *into, vbi_work work) {
@@ -122,17 +140,21 @@ static int open_workspace(const vbi_run *run, workspace *ws) {
         grow(size, m->time_work);
         grow(size, m->fg_work);
         grow(size, m->fyg_work);
+        grow(size, m->touch_work);
         per_vehicle += (size_t)(m->n_c + m->n_pre + m->n_g + 2 * m->n_contacts * n
-                                + 2 * m->n_contacts + 2 + 2 * m->n_contacts + n
-                                + 2 * m->n_contacts);
+                                + 2 * m->n_contacts + m->n_touch + 2 + 2 * m->n_contacts + n
+                                + 2 * m->n_contacts + 3 * m->n_touch);
     }
     ws->vs = calloc((size_t)run->n_vehicles + 1, sizeof(*ws->vs));
     ws->arg = malloc(sizeof(*ws->arg) * (size_t)size[0]);
     ws->res = malloc(sizeof(*ws->res) * (size_t)size[1]);
     ws->iw = malloc(sizeof(*ws->iw) * (size_t)(size[2] + 1));
     ws->w = malloc(sizeof(*ws->w) * (size_t)(size[3] + 1));
-    ws->k1 = calloc((size_t)(5 * ws->n_x + ws->n_y + n) + per_vehicle + 1, sizeof(double));
-    if (!ws->vs || !ws->arg || !ws->res || !ws->iw || !ws->w || !ws->k1) return VBI_NO_MEMORY;
+    ws->k1 = calloc((size_t)(8 * ws->n_x + ws->n_y + n) + per_vehicle + 1, sizeof(double));
+    ws->piece_at = malloc(sizeof(double) * (size_t)(4 * run->n_events + 2));
+    if (!ws->vs || !ws->arg || !ws->res || !ws->iw || !ws->w || !ws->k1 || !ws->piece_at)
+        return VBI_NO_MEMORY;
+    ws->piece_h = ws->piece_at + 2 * run->n_events + 1;
     if (open_filters(run, ws)) return VBI_NO_MEMORY;
     ws->k2 = ws->k1 + ws->n_x;
     ws->k3 = ws->k2 + ws->n_x;
@@ -140,7 +162,11 @@ static int open_workspace(const vbi_run *run, workspace *ws) {
     ws->tmp = ws->k4 + ws->n_x;
     ws->y = ws->tmp + ws->n_x;
     ws->q = ws->y + ws->n_y;
-    double *at = ws->q + n;
+    ws->x0 = ws->q + n;
+    ws->k0 = ws->x0 + ws->n_x;
+    ws->xt = ws->k0 + ws->n_x;
+    double *at = ws->xt + ws->n_x;
+    long tires = 0;
     for (long i = 0; i < run->n_vehicles; ++i) {
         vehicle_space *vs = &ws->vs[i];
         const vbi_model *m = run->vehicles[i].model;
@@ -152,13 +178,20 @@ static int open_workspace(const vbi_run *run, workspace *ws) {
         vs->pre = at + m->n_c;
         vs->g = vs->pre + m->n_pre;
         vs->s = vs->g + m->n_g;
-        vs->r = vs->s + 2 * K * n + 2 * K + 2;
+        vs->touch = vs->s + 2 * K * n + 2 * K;
+        vs->tire_at = tires;
+        tires += m->n_touch;
+        for (long j = 0; j < m->n_touch; ++j) vs->touch[j] = 1.0;
+        vs->r = vs->touch + m->n_touch + 2;
         vs->q = vs->r + 2 * K;
         vs->cos_shift = vs->q + n;
         vs->sin_shift = vs->cos_shift + K;
         vs->element = calloc((size_t)K + 1, sizeof(long));
         if (!vs->element) return VBI_NO_MEMORY;
-        at = vs->sin_shift + K;
+        vs->force = vs->sin_shift + K;
+        vs->force0 = vs->force + m->n_touch;
+        vs->force1 = vs->force0 + m->n_touch;
+        at = vs->force1 + m->n_touch;
     }
     return VBI_OK;
 }
@@ -171,6 +204,7 @@ static void close_workspace(workspace *ws) {
     free(ws->iw);
     free(ws->w);
     free(ws->k1);
+    free(ws->piece_at);
     free(ws->values);
     free(ws->cols);
     free(ws->rows);
@@ -181,29 +215,18 @@ static void close_workspace(workspace *ws) {
 static int contact_data(const vbi_run *run, workspace *ws, vehicle_space *vs, double t) {
     const vbi_bridge *b = &run->bridge;
     const long K = vs->m->n_contacts, n = ws->n;
-    double u, *phi = vs->s, *dphi = vs->s + K * n, *xi = dphi + K * n, *on = xi + K;
-    double *speed = on + K, accel;
-    motion_at(vs->v, &vs->segment, t, &u, speed, &accel);
-    speed[1] = vs->v->direction * accel;  /* forward, for the load transfer */
-    double sin0 = 0.0, cos0 = 1.0;
-    if (!b->tabulated) {
-        const double wave = PI / (b->x_right - b->x_left);
-        const double phase = wave * (u + vs->v->direction * vs->offsets[0] - b->x_left);
-        sin0 = sin(phase);
-        cos0 = cos(phase);
-    }
+    double *phi = vs->s, *dphi = vs->s + K * n, *xi = dphi + K * n, *on = xi + K, phase[2];
+    contact_places(b, &run->road, vs->v, K, vs->offsets, &vs->segment, t, xi,
+                   vs->touch + vs->m->n_touch, vs->r, phase);
     for (long k = 0; k < K; ++k) {
-        xi[k] = u + vs->v->direction * vs->offsets[k];
-        on[k] = b->x_left <= xi[k] && xi[k] <= b->x_right;
-        road_at(&run->road, xi[k], &vs->r[2 * k], &vs->r[2 * k + 1]);
         if (!on[k]) {
             memset(phi + k * n, 0, sizeof(double) * (size_t)n);
             memset(dphi + k * n, 0, sizeof(double) * (size_t)n);
         } else if (b->tabulated) {
             tabulated_at(b, xi[k], &vs->element[k], phi + k * n, dphi + k * n);
         } else {
-            const double sk = sin0 * vs->cos_shift[k] + cos0 * vs->sin_shift[k];
-            const double ck = cos0 * vs->cos_shift[k] - sin0 * vs->sin_shift[k];
+            const double sk = phase[0] * vs->cos_shift[k] + phase[1] * vs->sin_shift[k];
+            const double ck = phase[1] * vs->cos_shift[k] - phase[0] * vs->sin_shift[k];
             analytic_at(b, sk, ck, phi + k * n, dphi + k * n);
         }
     }
@@ -310,21 +333,153 @@ static int substep(vbi_run *run, workspace *ws, double t, double at, double h, d
     return status ? status : rk4(run, ws, at, h, x);
 }
 
-/* From t to end, split around every event inside; k1 at (t, x) is already known. The last
- * substep is end - at long, exact since at >= end / 2, so its last stage falls on end
- * itself. */
+/* From t to end, split around every event inside; k1 at (t, x) is already known. */
 static int advance(vbi_run *run, workspace *ws, double t, double end, double *x) {
-    const double gap = 1e-6 * run->dt;
-    double at = t;
-    int status;
-    for (long e = 0; e < run->n_events; ++e) {
-        const double lo = fmax(at, run->events[e] - gap), hi = fmin(end, run->events[e] + gap);
-        if (hi <= at || lo >= end) continue;
-        if (lo > at && (status = substep(run, ws, t, at, lo - at, x))) return status;
-        if ((status = substep(run, ws, t, lo, hi - lo, x))) return status;
-        at = hi;
+    const long m = step_pieces(run->events, run->n_events, run->dt, t, end, ws->piece_at,
+                               ws->piece_h);
+    int status = VBI_OK;
+    for (long i = 0; i < m && !status; ++i)
+        status = substep(run, ws, t, ws->piece_at[i], ws->piece_h[i], x);
+    return status;
+}
+
+/* Every tire's would-be force P (N) at (t, x) into its vehicle's force. */
+static int would_be_forces(vbi_run *run, workspace *ws, double t, const double *x) {
+    if (at_time(run, ws, t)) return VBI_MODEL_FAILED;
+    for (long i = 0; i < run->n_vehicles; ++i) {
+        vehicle_space *vs = &ws->vs[i];
+        if (!vs->m->n_touch) continue;
+        ws->arg[0] = x + vs->v->state_at;
+        ws->arg[1] = x + ws->e_at;
+        ws->arg[2] = vs->r;
+        ws->arg[3] = vs->v->p;
+        ws->arg[4] = vs->s;
+        ws->arg[5] = vs->pre;
+        ws->arg[6] = vs->g;
+        ws->res[0] = vs->force;
+        if (vs->m->touch(ws->arg, ws->res, ws->iw, ws->w, 0)) return VBI_MODEL_FAILED;
     }
-    return at < end ? substep(run, ws, t, at, end - at, x) : VBI_OK;
+    return VBI_OK;
+}
+
+/* How far tire j of vs is from its event, by the force P: positive while it stays in its
+ * mode (touching: P; flying: -P), below zero once it has crossed. */
+static double margin(const vehicle_space *vs, const double *force, long j) {
+    return vs->touch[j] > 0.5 ? force[j] : -force[j];
+}
+
+/* The state at `to` from the interval's start (t0, ws->x0), a fresh substep, into ws->xt. */
+static int trial(vbi_run *run, workspace *ws, double t0, double to) {
+    memcpy(ws->xt, ws->x0, sizeof(double) * (size_t)ws->n_x);
+    memcpy(ws->k1, ws->k0, sizeof(double) * (size_t)ws->n_x);
+    return advance(run, ws, t0, to, ws->xt);
+}
+
+/* When tire j of vs crosses over (t0, end], its margin fa >= 0 at t0 and fb < 0 at end:
+ * Illinois' regula falsi to 1e-12 dt (or to adjacent doubles); the time returned is on the
+ * crossed side. */
+static int event_time(vbi_run *run, workspace *ws, vehicle_space *vs, long j, double t0,
+                      double end, double fa, double fb, double *when) {
+    double a = t0, b = end;
+    int side = 0, status;
+    for (int it = 0; it < 100 && b - a > 1e-12 * run->dt; ++it) {
+        double c = b - fb * (b - a) / (fb - fa);
+        if (!(c > a && c < b)) c = 0.5 * (a + b);
+        if (!(c > a && c < b)) break;
+        if ((status = trial(run, ws, t0, c)) || (status = would_be_forces(run, ws, c, ws->xt)))
+            return status;
+        const double fc = margin(vs, vs->force, j);
+        if (fc < 0) {
+            b = c;
+            fb = fc;
+            if (side == -1) fa *= 0.5;
+            side = -1;
+        } else {
+            a = c;
+            fa = fc;
+            if (side == 1) fb *= 0.5;
+            side = 1;
+        }
+    }
+    *when = b;
+    return VBI_OK;
+}
+
+static int log_switch(vbi_run *run, double t, long tire, double touch) {
+    if (run->n_switches >= run->n_switch_max) {
+        run->fail_t = t;
+        return VBI_CHATTER;
+    }
+    double *row = run->switches + 3 * run->n_switches++;
+    row[0] = t;
+    row[1] = (double)tire;
+    row[2] = touch;
+    return VBI_OK;
+}
+
+/* Switch every tire whose margin by its vehicle's force is below zero, at t; the contact
+ * data (the touch flags in s) change, so what was made of them is made again. */
+static int switch_tires(vbi_run *run, workspace *ws, double t) {
+    int status;
+    for (long i = 0; i < run->n_vehicles; ++i) {
+        vehicle_space *vs = &ws->vs[i];
+        for (long j = 0; j < vs->m->n_touch; ++j) {
+            if (margin(vs, vs->force, j) >= 0) continue;
+            vs->touch[j] = vs->touch[j] > 0.5 ? 0.0 : 1.0;
+            if ((status = log_switch(run, t, vs->tire_at + j, vs->touch[j]))) return status;
+        }
+        memcpy(vs->force0, vs->force, sizeof(double) * (size_t)vs->m->n_touch);
+    }
+    ws->g_time = NAN;
+    return VBI_OK;
+}
+
+/* From t to end as advance does, each tire switching where its would-be force crosses zero;
+ * k1 at (t, x) is already known and every vehicle's force0 holds P there. */
+static int advance_switching(vbi_run *run, workspace *ws, double t, double end, double *x) {
+    const size_t size = sizeof(double) * (size_t)ws->n_x;
+    int status;
+    for (;;) {
+        memcpy(ws->x0, x, size);
+        memcpy(ws->k0, ws->k1, size);
+        if ((status = advance(run, ws, t, end, x)) || (status = would_be_forces(run, ws, end, x)))
+            return status;
+        double first = INFINITY;
+        for (long i = 0; i < run->n_vehicles; ++i) {
+            vehicle_space *vs = &ws->vs[i];
+            memcpy(vs->force1, vs->force, sizeof(double) * (size_t)vs->m->n_touch);
+        }
+        for (long i = 0; i < run->n_vehicles; ++i) {
+            vehicle_space *vs = &ws->vs[i];
+            for (long j = 0; j < vs->m->n_touch; ++j) {
+                const double fb = margin(vs, vs->force1, j);
+                double when;
+                if (fb >= 0) continue;
+                status = event_time(run, ws, vs, j, t, end, margin(vs, vs->force0, j), fb, &when);
+                if (status) return status;
+                first = fmin(first, when);
+            }
+        }
+        if (first == INFINITY) {
+            for (long i = 0; i < run->n_vehicles; ++i)
+                memcpy(ws->vs[i].force0, ws->vs[i].force1,
+                       sizeof(double) * (size_t)ws->vs[i].m->n_touch);
+            return VBI_OK;
+        }
+        if ((status = trial(run, ws, t, first)) || (status = would_be_forces(run, ws, first, ws->xt))
+            || (status = switch_tires(run, ws, first)))
+            return status;
+        memcpy(x, ws->xt, size);
+        t = first;
+        if ((status = evaluate(run, ws, t, x, ws->k1, NULL))) return status;
+    }
+}
+
+/* Lift-off at the start: a tire whose would-be force is already below zero starts flying
+ * (a lift-off at t = 0); every vehicle's force0 then holds P at the start. */
+static int start_tires(vbi_run *run, workspace *ws, const double *x) {
+    int status = would_be_forces(run, ws, 0.0, x);
+    return status ? status : switch_tires(run, ws, 0.0);
 }
 
 /* Keep the state and outputs of a step: its series row, its peaks, its dips below zero. */
@@ -345,7 +500,6 @@ static void record(vbi_run *run, workspace *ws, long step, double t, const doubl
 /* Once per run for each vehicle: its constants, parameter-only values and, on the analytic
  * bridge, the phase of each contact from the first one's. */
 static int start_vehicles(vbi_run *run, workspace *ws) {
-    const double wave = PI / (run->bridge.x_right - run->bridge.x_left);
     for (long i = 0; i < run->n_vehicles; ++i) {
         vehicle_space *vs = &ws->vs[i];
         ws->arg[0] = vs->v->p;
@@ -353,11 +507,8 @@ static int start_vehicles(vbi_run *run, workspace *ws) {
         if (vs->m->cnst(ws->arg, ws->res, ws->iw, ws->w, 0)) return VBI_MODEL_FAILED;
         ws->res[0] = vs->pre;
         if (vs->m->pre(ws->arg, ws->res, ws->iw, ws->w, 0)) return VBI_MODEL_FAILED;
-        for (long k = 0; k < vs->m->n_contacts; ++k) {
-            const double shift = wave * vs->v->direction * (vs->offsets[k] - vs->offsets[0]);
-            vs->cos_shift[k] = cos(shift);
-            vs->sin_shift[k] = sin(shift);
-        }
+        contact_shifts(&run->bridge, vs->v, vs->m->n_contacts, vs->offsets, vs->cos_shift,
+                       vs->sin_shift);
     }
     return VBI_OK;
 }
@@ -376,14 +527,17 @@ int vbi_integrate(vbi_run *run) {
     double *last = x + ws.n_x;
     memcpy(x, run->x_init, sizeof(double) * (size_t)ws.n_x);
     const double dt = run->dt;
-    for (long step = 0; step <= run->n_steps; ++step) {
+    run->n_switches = 0;
+    if (run->lift_off) status = start_tires(run, &ws, x);
+    for (long step = 0; !status && step <= run->n_steps; ++step) {
         const double t = (double)step * dt;
         status = evaluate(run, &ws, t, x, ws.k1, ws.y);
         if (status) break;
         record(run, &ws, step, t, x, last);
         if (step == run->n_steps) break;
         const double end = (double)(step + 1) * dt;
-        status = advance(run, &ws, t, end, x);
+        status = run->lift_off ? advance_switching(run, &ws, t, end, x)
+                               : advance(run, &ws, t, end, x);
         if (status == VBI_NOT_FINITE) run->fail_t = end;
         if (status) break;
     }

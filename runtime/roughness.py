@@ -144,9 +144,10 @@ def suitable_dt(n_max: float, v: float, dt: float = defaults.DT) -> float:
 def monte_carlo(model: Model, cases: list[dict[str, float]], choice: RoadChoice, *, dt: float,
                 approach: float, after: float, engine_name: str = defaults.ENGINE,
                 jobs: int | None = None,
-                progress: Callable[[int], None] | None = None
-                ) -> tuple[list[tuple[int, Result]], float]:
-    """Every case on every seed's road; (seed, result) pairs seed-major, and the wall time (s)."""
+                progress: Callable[[int], None] | None = None,
+                execution=None) -> tuple[list[tuple[int, Result]], float]:
+    """Every case on every seed's road; (seed, result) pairs seed-major, and the wall time (s).
+    `execution`: where the runs go (runtime.sweep.run_cases)."""
     from runtime.sweep import run_cases
 
     lo, hi = window(model, cases, dt, approach, after)
@@ -155,7 +156,7 @@ def monte_carlo(model: Model, cases: list[dict[str, float]], choice: RoadChoice,
     results, seconds = run_cases(model, [c for _ in choice.seeds for c in cases], dt=dt,
                                  approach=approach, after=after,
                                  road=[roads[s] for s in seeds], engine_name=engine_name,
-                                 jobs=jobs, progress=progress)
+                                 jobs=jobs, progress=progress, execution=execution)
     return list(zip(seeds, results, strict=True)), seconds
 
 

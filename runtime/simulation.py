@@ -4,7 +4,9 @@
 Fixed-step RK4. The bridge is the analytic simply supported beam of the run's values
 (`L`, `E`, `I`, `mu`, `c`) unless an FE bridge is given. Unless `comfort` is off, the ride
 comfort channels (runtime.ride) are integrated with the run; a Case built by `case_of` has
-them only when given.
+them only when given. The tires never leave the road (the paper's bilateral contact, the
+intervals where they would are reported) unless the plan's `lift_off` makes them one-sided
+(runtime.liftoff: the wheels fly and land, each flight reported).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from functools import cached_property
 
 import numpy as np
 
-from runtime import defaults, engine, modal, native, ride
+from runtime import defaults, engine, liftoff, modal, native, ride
 from runtime.bridge import Bridge
 from runtime.engine import Case, VehicleRun
 from runtime.manifest import Output
@@ -52,6 +54,7 @@ class Result:
     bridge: BridgeModes
     contact_loss: list[dict] = field(default_factory=list)
     channels: tuple[ride.Channel, ...] = ()   # ride comfort, integrated with the run
+    flights: list[dict] | None = None   # lift-off: every flight of a wheel; None: bilateral
 
     @property
     def t(self) -> np.ndarray:
@@ -98,6 +101,13 @@ class Result:
     def contact_loss_count(self) -> int:
         return sum(int(self.integration.dips[self.model.outputs.index(f"F_c{k}")])
                    for k in self.model.contacts)
+
+    def lift_offs(self) -> dict[str, dict]:
+        """Per tire of a lift-off run: its lift-offs, the first (s), the time in flight and
+        the longest flight (s) (runtime.liftoff.summary)."""
+        return {k: liftoff.summary([(f["t_start"], f["t_end"]) for f in self.flights or ()
+                                    if f["axle"] == k])
+                for k in liftoff.tires(self.model)}
 
 
 def constants(model: Model, p: np.ndarray) -> dict[str, float]:
@@ -212,6 +222,28 @@ def check_stability(model: Model, prepared: Plan, dt: float) -> float:
         f"Use dt <= {_floor_3(RK4_LIMIT / omega):.3g} s{advice}.")
 
 
+def check_lift_off(model: Model) -> None:
+    """Lift-off needs a tire: refuse a vehicle whose contacts are all rigid."""
+    if not liftoff.tires(model):
+        raise InputError(f"lift-off: {model.manifest.vehicle} has no tire that can lift off "
+                         f"(its contacts {', '.join(model.contacts)} are bare moving forces, "
+                         "rigid); lift-off is for vehicles with wheels on tires")
+
+
+def flights_of(model: Model, prepared: Plan, switches: np.ndarray, t_end: float) -> list[dict]:
+    """Every flight of the crossing's wheels from the run's switches, time order per tire:
+    lift-off and touchdown (s, a flight still going at the end ends at `t_end`), where (m,
+    `xi_k = x0 + v t + offset_k`)."""
+    out = []
+    for j, k in enumerate(liftoff.tires(model)):
+        offset = prepared.constants[f"offset_{k}"]
+        for start, end in liftoff.flights(switches, j, t_end):
+            out.append({"axle": k, "t_start": start, "t_end": end,
+                        "x_start": prepared.crossing.x0 + prepared.values["v"] * start + offset,
+                        "x_end": prepared.crossing.x0 + prepared.values["v"] * end + offset})
+    return out
+
+
 def contact_losses(result: Result) -> list[dict]:
     """Every interval with a tire force below zero (the model keeps contact; it reports)."""
     t, out = result.t, []
@@ -229,22 +261,25 @@ def contact_losses(result: Result) -> list[dict]:
 @dataclass(frozen=True)
 class Plan:
     """A crossing ready to integrate: checked values (with `x0`), timing, static loads, the
-    bridge's modes."""
+    bridge's modes, and whether the tires are one-sided (`lift_off`)."""
 
     values: dict[str, float]
     crossing: Crossing
     constants: dict[str, float]
     bridge: BridgeModes
+    lift_off: bool = False
 
 
 def prepare(model: Model, values: dict[str, float], dt: float,
             approach: float = defaults.APPROACH, after: float = defaults.AFTER,
-            bridge: Bridge | None = None) -> Plan:
+            bridge: Bridge | None = None, lift_off: bool = False) -> Plan:
+    if lift_off:
+        check_lift_off(model)
     consts = constants(model, vector(model, values))
     offsets = {k: consts[f"offset_{k}"] for k in model.contacts}
     modes = bridge_modes(values, model.modes, bridge)
     crossing = plan(values, dt, approach, after, offsets, modes)
-    return Plan({**values, "x0": crossing.x0}, crossing, consts, modes)
+    return Plan({**values, "x0": crossing.x0}, crossing, consts, modes, lift_off)
 
 
 def vehicle_run(model: Model, prepared: Plan, road: SampledRoad | None) -> VehicleRun:
@@ -261,7 +296,8 @@ def case_of(model: Model, prepared: Plan, road: SampledRoad | None,
             channels: tuple[ride.Channel, ...] = ()) -> Case:
     """The crossing as the engines take it, with the comfort `channels`' filters."""
     return Case((vehicle_run(model, prepared, road),), prepared.bridge, road,
-                prepared.crossing.n_steps, prepared.crossing.events, ride.filters(channels))
+                prepared.crossing.n_steps, prepared.crossing.events, ride.filters(channels),
+                lift_off=prepared.lift_off)
 
 
 _warned: list[str] = []
@@ -286,41 +322,87 @@ def execute(model: Model, prepared: Plan, dt: float, road: SampledRoad | None = 
     return execute_many(model, [prepared], dt, [road], engine_name, keep_series, comfort)[0]
 
 
-def execute_many(model: Model, plans: list[Plan], dt: float, roads: list[SampledRoad | None],
-                 engine_name: str = defaults.ENGINE, keep_series: bool = True,
-                 comfort: bool = False) -> list[Result]:
+@dataclass(frozen=True)
+class Integrated:
+    """Crossings integrated together: the engine that ran them, the comfort channels they
+    carry, each run's integration (or the error it diverged with, in its place) and the
+    call's wall time (s)."""
+
+    engine_name: str
+    channels: tuple[ride.Channel, ...]
+    outcomes: list[engine.Integration | engine.NonFiniteStateError]
+    seconds: float
+
+
+def _integrate_python(case: Case, dt: float,
+                      keep_series: bool) -> engine.Integration | engine.NonFiniteStateError:
+    try:
+        return engine.integrate(case, dt, keep_series)
+    except engine.NonFiniteStateError as err:
+        return err
+
+
+def integrate_plans(model: Model, plans: list[Plan], dt: float,
+                    roads: list[SampledRoad | None], engine_name: str = defaults.ENGINE,
+                    keep_series: bool = True, comfort: bool = False) -> Integrated:
     """Integrate prepared crossings, the native ones in one call; with `comfort`, the ride
-    comfort channels too, if `dt` allows them (runtime.ride.too_long). Each result's
-    `compute_seconds` is its share, by steps, of the whole call's time."""
+    comfort channels too, if `dt` allows them (runtime.ride.too_long). A run that diverges
+    does not stop the others."""
     engine_name = available_engine(engine_name)
     channels = ride.chosen_for(model, dt) if comfort else ()
     cases = [case_of(model, plan, road, channels)
              for plan, road in zip(plans, roads, strict=True)]
     start = time.perf_counter()
     if engine_name == "c":
-        integrations = native.integrate_many(cases, dt, keep_series)
+        outcomes = native.integrate_each(cases, dt, keep_series)
     else:
-        integrations = [engine.integrate(case, dt, keep_series) for case in cases]
-    seconds = time.perf_counter() - start
+        outcomes = [_integrate_python(case, dt, keep_series) for case in cases]
+    return Integrated(engine_name, channels, outcomes, time.perf_counter() - start)
+
+
+def shares(plans: list[Plan], seconds: float) -> list[float]:
+    """Each crossing's share, by steps, of `seconds` spent on them together."""
     steps = sum(plan.crossing.n_steps for plan in plans)
-    results = []
-    for plan, integration in zip(plans, integrations, strict=True):
-        result = Result(model, plan.values, dt, plan.crossing, engine_name, integration,
-                        plan.constants, seconds * plan.crossing.n_steps / steps, plan.bridge,
-                        channels=channels)
-        if keep_series:
-            result.contact_loss = contact_losses(result)
-        results.append(result)
-    return results
+    return [seconds * plan.crossing.n_steps / steps for plan in plans]
+
+
+def result_of(model: Model, plan: Plan, dt: float, engine_name: str,
+              integration: engine.Integration, seconds: float,
+              channels: tuple[ride.Channel, ...]) -> Result:
+    """The result of an integrated crossing; its contact losses if it kept its series, its
+    flights if its tires were one-sided."""
+    result = Result(model, plan.values, dt, plan.crossing, engine_name, integration,
+                    plan.constants, seconds, plan.bridge, channels=channels)
+    if integration.states is not None:
+        result.contact_loss = contact_losses(result)
+    if plan.lift_off:
+        result.flights = flights_of(model, plan, integration.switches,
+                                    plan.crossing.n_steps * dt)
+    return result
+
+
+def execute_many(model: Model, plans: list[Plan], dt: float, roads: list[SampledRoad | None],
+                 engine_name: str = defaults.ENGINE, keep_series: bool = True,
+                 comfort: bool = False) -> list[Result]:
+    """integrate_plans, the first run that diverged raising; each result's
+    `compute_seconds` is its share, by steps, of the whole call's time."""
+    done = integrate_plans(model, plans, dt, roads, engine_name, keep_series, comfort)
+    for outcome in done.outcomes:
+        if isinstance(outcome, engine.NonFiniteStateError):
+            raise outcome
+    return [result_of(model, plan, dt, done.engine_name, integration, share, done.channels)
+            for plan, integration, share in zip(plans, done.outcomes,
+                                                shares(plans, done.seconds), strict=True)]
 
 
 def run(model: Model, values: dict[str, float], *, dt: float = defaults.DT,
         approach: float = defaults.APPROACH, after: float = defaults.AFTER,
         road: SampledRoad | None = None, engine_name: str = defaults.ENGINE,
         keep_series: bool = True, bridge: Bridge | None = None,
-        comfort: bool = True) -> Result:
+        comfort: bool = True, lift_off: bool = False) -> Result:
     """Check and integrate one crossing with checked parameter `values` (SI); `comfort`:
-    with the ride comfort channels (runtime.ride)."""
-    prepared = prepare(model, values, dt, approach, after, bridge)
+    with the ride comfort channels (runtime.ride); `lift_off`: one-sided tires, the wheels
+    fly and land (runtime.liftoff), else they never leave the road (the paper's)."""
+    prepared = prepare(model, values, dt, approach, after, bridge, lift_off)
     check_stability(model, prepared, dt)
     return execute(model, prepared, dt, road, engine_name, keep_series, comfort)

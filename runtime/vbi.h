@@ -1,4 +1,4 @@
-/* The C interface of the native engine (rk4.c): what a caller fills, what the engine returns.
+/* The C interface of the native engine (rk4.c, lanes.c): what a caller fills, what it returns.
  *
  * runtime/native.py builds its ctypes structures, status codes and function signatures from
  * this file, so it is written in a plain style that a short parser reads: one field a line,
@@ -27,11 +27,13 @@ typedef struct {
     vbi_function time;    /* vbi_time(p, k, s) -> g: what depends on the contact data alone */
     vbi_function fg;      /* vbi_fg(xv, e, r, p, s, k, g) -> (xv', Q) */
     vbi_function fyg;     /* vbi_fyg(xv, e, r, p, s, k, g) -> (xv', Q, y) */
+    vbi_function touch;   /* vbi_touch(xv, e, r, p, s, k, g) -> P: each tire's would-be force */
     vbi_work pre_work;
     vbi_work cnst_work;
     vbi_work time_work;
     vbi_work fg_work;
     vbi_work fyg_work;
+    vbi_work touch_work;
     long n_xv;            /* vehicle state: coordinates and their rates */
     long n_contacts;      /* K: contacts, the road inputs are 2 K */
     long n_modes;         /* n: the modes the model was derived in */
@@ -39,6 +41,12 @@ typedef struct {
     long n_c;             /* constants: static forces, then the K contact offsets */
     long n_pre;           /* parameter-only subexpressions */
     long n_g;             /* contact-data-only subexpressions */
+    long n_touch;         /* tires (contacts with a wheel): their touch flags in s, their P */
+    long n_p;             /* parameters */
+    long lanes;           /* W, the lanes of the functions below; 0: the model has none */
+    vbi_function lane_time;   /* vbi_time, vbi_fg and vbi_fyg over W runs side by side: */
+    vbi_function lane_fg;     /* each pointer in arg and res, and w, to vectors of W doubles */
+    vbi_function lane_fyg;    /* (lanes.h: vbi_lane, called as vbi_lane_function), or NULL */
 } vbi_model;
 
 /* A road sampled at x_start + j dx: height r_j (m) and slope s_j (1). Between samples the
@@ -121,6 +129,13 @@ typedef struct {
     long *dips;           /* n_y: how often each output went below zero */
     double fail_t;        /* end of the step where a non-finite state appeared (s) */
     long fail_i;          /* index of that state in the run's state */
+    long lift_off;        /* 0: the tires never leave the road (bilateral, the paper's);
+                           * 1: a tire pushes but never pulls, its wheel flies while P < 0 */
+    double *switches;     /* lift_off: n_switch_max x 3, each tire switch in time order: t (s),
+                           * the tire's index among the run's (every vehicle's in turn), its
+                           * touch flag after (0: lift-off, 1: touchdown) */
+    long n_switch_max;
+    long n_switches;      /* switches logged */
 } vbi_run;
 
 /* What vbi_integrate returns. */
@@ -128,7 +143,9 @@ typedef enum {
     VBI_OK = 0,           /* the run finished */
     VBI_NOT_FINITE = 1,   /* a state became infinite or NaN: see fail_t and fail_i */
     VBI_NO_MEMORY = 2,    /* a workspace could not be allocated */
-    VBI_MODEL_FAILED = 3  /* an emitted model function returned an error */
+    VBI_MODEL_FAILED = 3, /* an emitted model function returned an error */
+    VBI_CHATTER = 4       /* lift_off: more tire switches than the log holds, the last at
+                           * fail_t: the contact chatters */
 } vbi_status;
 
 /* The statuses travel as int, not vbi_status: the size of an enum type is the compiler's
@@ -142,5 +159,14 @@ int vbi_integrate(vbi_run *run);
 
 /* Integrates count runs one after another, the status of runs[i] into status[i]. */
 void vbi_integrate_many(vbi_run *runs, long count, int *status);
+
+/* W, the runs the engine integrates side by side in SIMD lanes (lanes.c); 0: none. */
+int vbi_lane_width(void);
+
+/* Integrates count runs as vbi_integrate_many does, those of one shape (the same models in
+ * the same order, the same bridge kind, modes and outputs, no filters, no lift-off) W at a
+ * time in lanes when there are more than W / 2 of them, the others one by one; returns how
+ * many went through the lanes. */
+long vbi_integrate_lanes(vbi_run *runs, long count, int *status);
 
 #endif /* VBI_H */

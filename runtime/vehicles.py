@@ -14,9 +14,10 @@ from runtime.params import vector
 
 def rigid_road_matrices(model: Model, values: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """The vehicle's own `M` and `K` with every wheel off the bridge (kg..., N/m...): no
-    mode shape at any contact, standing still."""
+    mode shape at any contact, standing still, every tire touching."""
     n_v = len(model.manifest.vehicle_coordinates)
-    off_bridge = np.zeros(len(model.manifest.contact_data))
+    layout = model.manifest.contact_data
+    off_bridge = np.array([float(name.startswith("touch_")) for name in layout])
     any_bridge = np.ones(3 * model.modes)  # its own rows only, which are dropped
     mats = model.function("vbi_mats")(np.zeros(2 * len(model.contacts)),
                                       vector(model, values), off_bridge, any_bridge)

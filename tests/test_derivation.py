@@ -306,14 +306,14 @@ def vectors(model, p: dict, road: dict):
 
 def contact_data(model, p: dict, u: float) -> np.ndarray:
     """`s` with the centre of mass at `u`: the test's beam's `phi_i` and `phi_i'` at each
-    contact (zero off the deck), the positions, the on-flags and the speed, in the order of
-    `emit.contact_data`."""
+    contact (zero off the deck), the positions, the on-flags, the touch flags (every tire
+    touching) and the speed, in the order of `emit.contact_data`."""
     L, n = p["L"], model.system.modes
     values = {"u_dot": p["v"], "a_fwd": p.get("a_fwd", MOTION["a_fwd"])}
     for name, *_, offset in layout(model.system.vehicle.name, p)[3]:
         xi = u + offset
         on = on_bridge(xi, L)
-        values |= {f"xi_{name}": xi, f"on_{name}": on}
+        values |= {f"xi_{name}": xi, f"on_{name}": on, f"touch_{name}": 1.0}
         for i in range(1, n + 1):
             values[f"phi_{i}({name})"] = on * phi(i, xi, L)
             values[f"dphi_{i}({name})"] = on * dphi(i, xi, L)
@@ -360,11 +360,12 @@ def test_coordinates_and_road_inputs(derived, vehicle, n):
     assert [c.name for c in model.system.coords] == coords + [f"eta_{i}" for i in range(1, n + 1)]
     assert model.emitted.road == [f"{kind}_{k[0]}" for k in tires for kind in ("r", "dr")]
     # the documented layout of `s` (derive.emit): shapes contact by contact, then slopes,
-    # positions, on-flags, speed, acceleration; the runtime fills it by these names
+    # positions, on-flags, touch flags, speed, acceleration; the runtime fills it by these names
     names = [k[0] for k in tires]
     modes = range(1, n + 1)
     expected = [f"{kind}_{i}({k})" for kind in ("phi", "dphi") for k in names for i in modes]
-    expected += [f"xi_{k}" for k in names] + [f"on_{k}" for k in names] + ["u_dot", "a_fwd"]
+    expected += [f"xi_{k}" for k in names] + [f"on_{k}" for k in names]
+    expected += [f"touch_{k}" for k in names] + ["u_dot", "a_fwd"]
     assert model.emitted.contact_data == list(emit.contact_data(model.system).values())
     assert model.emitted.contact_data == expected
 

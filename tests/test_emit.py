@@ -37,6 +37,7 @@ from derive.symbols import (
     RoadSlope,
     on_bridge,
     position,
+    touching,
 )
 
 RTOL = 1e-12
@@ -280,6 +281,7 @@ def contact_values(system, L: float, xi: dict[str, float], speed: float,
             values[ModeSlope(i, position(k))] = shapes[k][1][i - 1]
         values[position(k)] = x
         values[on_bridge(k)] = 1.0 if 0.0 <= x <= L else 0.0
+    values.update({touching(k.name): 1.0 for k in system.vehicle.contacts if k.wheel})
     values[SPEED] = speed
     values[ACCELERATION] = accel
     return np.array([values[entry] for entry in contact_data(system)])
@@ -413,10 +415,11 @@ def test_c_interface(model, library):
     assert library.model_casadi_real_size() == ctypes.sizeof(ctypes.c_double)
     sizes, n = model.manifest["sizes"], model.manifest["modes"]
     assert sizes["state"] == 2 * len(model.manifest["vehicle_coordinates"])
-    # shapes and slopes per contact and mode, positions and flags per contact, speed and
-    # acceleration
+    # shapes and slopes per contact and mode, positions and flags per contact, touch flags
+    # per tire, speed and acceleration
+    tires = [name for name in model.manifest["contact_data"] if name.startswith("touch_")]
     assert sizes["contact_data"] == 2 * n * len(model.manifest["contacts"]) \
-        + 2 * len(model.manifest["contacts"]) + 2
+        + 2 * len(model.manifest["contacts"]) + len(tires) + 2
     column = {name: (size, 1) for name, size in
               {**sizes, "modal_state": 2 * n, "modes": n}.items()}
     inputs = [column[k] for k in ("state", "modal_state", "road", "parameters", "contact_data")]

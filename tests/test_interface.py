@@ -11,7 +11,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from runtime import native
+from runtime import lanes, native
 from runtime.model import committed, load_model
 
 HEADER_TEXT = native.HEADER.read_text()
@@ -114,7 +114,8 @@ def test_the_status_codes_have_the_compilers_values_and_names(compiled_layout):
     assert native.describe(max(codes.values()) + 1).startswith("unknown status")
 
 
-ENGINE_FUNCTIONS = {"vbi_integrate", "vbi_integrate_many"}
+ENGINE_FUNCTIONS = {"vbi_integrate", "vbi_integrate_many", "vbi_lane_width",
+                    "vbi_integrate_lanes"}
 MODEL_FUNCTIONS = {"vbi_model_functions"}
 
 
@@ -131,6 +132,10 @@ def test_the_engine_compiles_alone_and_a_model_with_its_table_strictly(tmp_path)
     prototypes = ["-Wmissing-prototypes", "-Wstrict-prototypes"]
     # The engine knows no model: no model folder on its include path.
     _compile(cc, [*strict, *prototypes, str(native.RK4_SOURCE), "-o", "rk4.o"], tmp_path)
+    # lanes.c, the second loop, with the lanes this machine has (none: its fallback), and
+    # again for one lane
+    for source, out in ((native.LANES_SOURCE, "lanes.o"), (native.ONE_LANE_SOURCE, "one.o")):
+        _compile(cc, [*strict, *prototypes, *lanes.flags(), str(source), "-o", out], tmp_path)
     # The table assigns the emitted functions to the header's function types: -Werror turns
     # a signature that differs (vbi_int is not casadi_int, say) into a failure.
     _compile(cc, [*strict, *prototypes, f"-I{model}", str(native.TABLE_SOURCE), "-o",
@@ -139,7 +144,12 @@ def test_the_engine_compiles_alone_and_a_model_with_its_table_strictly(tmp_path)
     # most of them use neither iw, w nor mem: only that warning is off, for its code alone.
     _compile(cc, [*strict, "-Wno-unused-parameter", str(model / "model.c"), "-o", "model.o"],
              tmp_path)
-    _compile(cc, ["-shared", "rk4.o", "-o", "engine.so", "-lm"], tmp_path)
+    over_lanes = lanes.model_header(model.resolve())
+    if over_lanes is not None:   # the table with the emitted functions over lanes
+        _compile(cc, [*strict, *prototypes, "-Wno-unused-parameter", *lanes.flags(),
+                      f"-I{model}", f"-I{over_lanes.parent}", str(native.TABLE_SOURCE), "-o",
+                      "table_lanes.o"], tmp_path)
+    _compile(cc, ["-shared", "rk4.o", "lanes.o", "one.o", "-o", "engine.so", "-lm"], tmp_path)
     _compile(cc, ["-shared", "model.o", "table.o", "-o", "model.so", "-lm"], tmp_path)
     # Loading resolves every symbol now: an engine that called a model's function by name
     # would not load on its own.

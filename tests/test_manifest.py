@@ -169,8 +169,9 @@ def test_an_output_unit_must_be_its_kinds():
 
 def test_every_output_has_the_unit_and_kind_of_what_it_is(derived):
     """MODEL.md, 'Forces reported': positions in m, forces in N, the body's and the wheels'
-    accelerations in m/s^2, the on-bridge flags dimensionless; the seat links of half6 are the driver's and the
-    passenger's. The bridge's deflection is not the vehicle model's: the run adds it."""
+    accelerations in m/s^2, the on-bridge flags dimensionless; the seat links of half6 are
+    the driver's and the passenger's. The bridge's deflection is not the vehicle model's: the
+    run adds it."""
     outputs = {o.name: (o.unit, o.kind) for o in load_model(derived("half6")).manifest.outputs}
     assert outputs == {
         "xi_1": ("m", "position"), "xi_2": ("m", "position"),

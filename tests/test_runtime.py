@@ -365,7 +365,7 @@ def _highest_frequency(model, values: dict[str, float], u: float) -> float:
     for k, offset in zip(model.contacts, half6_offsets(values), strict=True):
         x = u + offset
         on = float(0.0 <= x <= L)
-        data[f"xi_{k}"], data[f"on_{k}"] = x, on
+        data[f"xi_{k}"], data[f"on_{k}"], data[f"touch_{k}"] = x, on, 1.0
         for i in range(1, n + 1):
             wave = i * math.pi / L
             data[f"phi_{i}({k})"] = on * math.sqrt(2 / L) * math.sin(wave * x)

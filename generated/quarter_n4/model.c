@@ -36,6 +36,7 @@ extern "C" {
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -43,6 +44,8 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
+#define casadi_s7 CASADI_PREFIX(s7)
+#define casadi_s8 CASADI_PREFIX(s8)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -72,14 +75,16 @@ static const casadi_int casadi_s0[3] = {4, 1, 1};
 static const casadi_int casadi_s1[3] = {8, 1, 1};
 static const casadi_int casadi_s2[3] = {2, 1, 1};
 static const casadi_int casadi_s3[3] = {9, 1, 1};
-static const casadi_int casadi_s4[3] = {12, 1, 1};
+static const casadi_int casadi_s4[3] = {13, 1, 1};
 static const casadi_int casadi_s5[3] = {7, 1, 1};
 static const casadi_int casadi_s6[3] = {3, 1, 1};
+static const casadi_int casadi_s7[3] = {6, 1, 1};
+static const casadi_int casadi_s8[3] = {1, 1, 1};
 
-/* vbi_f:(xv[4],e[8],r[2],p[9],s[12])->(xvdot[4],Q[4]) */
+/* vbi_f:(xv[4],e[8],r[2],p[9],s[13])->(xvdot[4],Q[4]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][2] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][3] : 0;
@@ -97,87 +102,98 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(a02/a00);
   a03=(-a03);
   if (res[0]!=0) res[0][2]=a03;
-  a03=arg[3]? arg[3][5] : 0;
-  a05=arg[4]? arg[4][9] : 0;
-  a06=arg[4]? arg[4][0] : 0;
-  a07=arg[1]? arg[1][4] : 0;
-  a07=(a06*a07);
-  a08=arg[4]? arg[4][1] : 0;
-  a09=arg[1]? arg[1][5] : 0;
-  a09=(a08*a09);
-  a07=(a07+a09);
-  a09=arg[4]? arg[4][2] : 0;
-  a10=arg[1]? arg[1][6] : 0;
+  a03=arg[4]? arg[4][10] : 0;
+  a05=arg[3]? arg[3][5] : 0;
+  a06=arg[4]? arg[4][9] : 0;
+  a07=arg[4]? arg[4][0] : 0;
+  a08=arg[1]? arg[1][4] : 0;
+  a08=(a07*a08);
+  a09=arg[4]? arg[4][1] : 0;
+  a10=arg[1]? arg[1][5] : 0;
   a10=(a09*a10);
-  a11=arg[4]? arg[4][3] : 0;
-  a12=arg[1]? arg[1][7] : 0;
-  a12=(a11*a12);
-  a10=(a10+a12);
-  a07=(a07+a10);
-  a07=(a05*a07);
-  a01=(a01-a07);
-  a07=arg[4]? arg[4][10] : 0;
-  a10=arg[3]? arg[3][8] : 0;
-  a12=arg[2]? arg[2][1] : 0;
-  a13=arg[4]? arg[4][4] : 0;
-  a14=arg[1]? arg[1][0] : 0;
-  a13=(a13*a14);
-  a15=arg[4]? arg[4][5] : 0;
-  a16=arg[1]? arg[1][1] : 0;
-  a15=(a15*a16);
-  a13=(a13+a15);
-  a15=arg[4]? arg[4][6] : 0;
-  a17=arg[1]? arg[1][2] : 0;
-  a15=(a15*a17);
-  a18=arg[4]? arg[4][7] : 0;
-  a19=arg[1]? arg[1][3] : 0;
-  a18=(a18*a19);
-  a15=(a15+a18);
-  a13=(a13+a15);
-  a13=(a05*a13);
-  a12=(a12+a13);
-  a10=(a10*a12);
-  a07=(a07*a10);
-  a01=(a01-a07);
-  a03=(a03*a01);
-  a01=arg[3]? arg[3][4] : 0;
-  a07=arg[2]? arg[2][0] : 0;
-  a04=(a04-a07);
-  a14=(a06*a14);
-  a16=(a08*a16);
+  a08=(a08+a10);
+  a10=arg[4]? arg[4][2] : 0;
+  a11=arg[1]? arg[1][6] : 0;
+  a11=(a10*a11);
+  a12=arg[4]? arg[4][3] : 0;
+  a13=arg[1]? arg[1][7] : 0;
+  a13=(a12*a13);
+  a11=(a11+a13);
+  a08=(a08+a11);
+  a08=(a06*a08);
+  a01=(a01-a08);
+  a08=arg[4]? arg[4][11] : 0;
+  a11=arg[3]? arg[3][8] : 0;
+  a13=arg[2]? arg[2][1] : 0;
+  a14=arg[4]? arg[4][4] : 0;
+  a15=arg[1]? arg[1][0] : 0;
+  a14=(a14*a15);
+  a16=arg[4]? arg[4][5] : 0;
+  a17=arg[1]? arg[1][1] : 0;
+  a16=(a16*a17);
   a14=(a14+a16);
+  a16=arg[4]? arg[4][6] : 0;
+  a18=arg[1]? arg[1][2] : 0;
+  a16=(a16*a18);
+  a19=arg[4]? arg[4][7] : 0;
+  a20=arg[1]? arg[1][3] : 0;
+  a19=(a19*a20);
+  a16=(a16+a19);
+  a14=(a14+a16);
+  a14=(a06*a14);
+  a13=(a13+a14);
+  a11=(a11*a13);
+  a08=(a08*a11);
+  a01=(a01-a08);
+  a05=(a05*a01);
+  a01=arg[3]? arg[3][4] : 0;
+  a08=arg[2]? arg[2][0] : 0;
+  a04=(a04-a08);
+  a15=(a07*a15);
   a17=(a09*a17);
-  a19=(a11*a19);
-  a17=(a17+a19);
-  a14=(a14+a17);
-  a14=(a05*a14);
-  a04=(a04-a14);
+  a15=(a15+a17);
+  a18=(a10*a18);
+  a20=(a12*a20);
+  a18=(a18+a20);
+  a15=(a15+a18);
+  a15=(a06*a15);
+  a04=(a04-a15);
   a01=(a01*a04);
-  a03=(a03+a01);
-  a02=(a02-a03);
-  a01=arg[3]? arg[3][1] : 0;
-  a02=(a02/a01);
+  a05=(a05+a01);
+  a01=(a03*a05);
+  a02=(a02-a01);
+  a01=arg[3]? arg[3][6] : 0;
+  a04=arg[3]? arg[3][1] : 0;
+  a00=(a00+a04);
+  a01=(a01*a00);
+  a00=1.;
+  a00=(a00-a03);
+  a00=(a01*a00);
+  a02=(a02-a00);
+  a02=(a02/a04);
   if (res[0]!=0) res[0][3]=a02;
-  a05=(a05*a03);
-  a03=(a06*a05);
-  a02=arg[3]? arg[3][6] : 0;
-  a00=(a00+a01);
-  a02=(a02*a00);
-  a06=(a02*a06);
-  a03=(a03-a06);
-  if (res[1]!=0) res[1][0]=a03;
-  a03=(a08*a05);
-  a08=(a02*a08);
-  a03=(a03-a08);
-  if (res[1]!=0) res[1][1]=a03;
-  a03=(a09*a05);
-  a09=(a02*a09);
-  a03=(a03-a09);
-  if (res[1]!=0) res[1][2]=a03;
-  a05=(a11*a05);
-  a02=(a02*a11);
-  a05=(a05-a02);
-  if (res[1]!=0) res[1][3]=a05;
+  a06=(a06*a03);
+  a06=(a06*a05);
+  a05=(a07*a06);
+  a07=(a03*a07);
+  a07=(a01*a07);
+  a05=(a05-a07);
+  if (res[1]!=0) res[1][0]=a05;
+  a05=(a09*a06);
+  a09=(a03*a09);
+  a09=(a01*a09);
+  a05=(a05-a09);
+  if (res[1]!=0) res[1][1]=a05;
+  a05=(a10*a06);
+  a10=(a03*a10);
+  a10=(a01*a10);
+  a05=(a05-a10);
+  if (res[1]!=0) res[1][2]=a05;
+  a06=(a12*a06);
+  a03=(a03*a12);
+  a01=(a01*a03);
+  a06=(a06-a01);
+  if (res[1]!=0) res[1][3]=a06;
   return 0;
 }
 
@@ -262,110 +278,117 @@ CASADI_SYMBOL_EXPORT int vbi_f_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
   return 0;
 }
 
-/* vbi_out:(xv[4],e[8],r[2],p[9],s[12])->(y[7]) */
+/* vbi_out:(xv[4],e[8],r[2],p[9],s[13])->(y[7]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   a00=arg[4]? arg[4][8] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a00=arg[4]? arg[4][9] : 0;
   if (res[0]!=0) res[0][1]=a00;
-  a01=arg[3]? arg[3][6] : 0;
-  a02=arg[3]? arg[3][0] : 0;
-  a03=arg[3]? arg[3][1] : 0;
-  a04=(a02+a03);
-  a04=(a01*a04);
-  a05=arg[3]? arg[3][5] : 0;
-  a06=arg[4]? arg[4][0] : 0;
-  a07=arg[1]? arg[1][4] : 0;
-  a07=(a06*a07);
-  a08=arg[4]? arg[4][1] : 0;
-  a09=arg[1]? arg[1][5] : 0;
-  a09=(a08*a09);
-  a07=(a07+a09);
-  a09=arg[4]? arg[4][2] : 0;
-  a10=arg[1]? arg[1][6] : 0;
+  a01=arg[4]? arg[4][10] : 0;
+  a02=arg[3]? arg[3][6] : 0;
+  a03=arg[3]? arg[3][0] : 0;
+  a04=arg[3]? arg[3][1] : 0;
+  a05=(a03+a04);
+  a05=(a02*a05);
+  a06=arg[3]? arg[3][5] : 0;
+  a07=arg[4]? arg[4][0] : 0;
+  a08=arg[1]? arg[1][4] : 0;
+  a08=(a07*a08);
+  a09=arg[4]? arg[4][1] : 0;
+  a10=arg[1]? arg[1][5] : 0;
   a10=(a09*a10);
-  a11=arg[4]? arg[4][3] : 0;
-  a12=arg[1]? arg[1][7] : 0;
-  a12=(a11*a12);
+  a08=(a08+a10);
+  a10=arg[4]? arg[4][2] : 0;
+  a11=arg[1]? arg[1][6] : 0;
+  a11=(a10*a11);
+  a12=arg[4]? arg[4][3] : 0;
+  a13=arg[1]? arg[1][7] : 0;
+  a13=(a12*a13);
+  a11=(a11+a13);
+  a08=(a08+a11);
+  a08=(a00*a08);
+  a11=arg[0]? arg[0][3] : 0;
+  a13=(a08-a11);
+  a14=arg[4]? arg[4][11] : 0;
+  a15=arg[3]? arg[3][8] : 0;
+  a16=arg[2]? arg[2][1] : 0;
+  a17=arg[4]? arg[4][4] : 0;
+  a18=arg[1]? arg[1][0] : 0;
+  a17=(a17*a18);
+  a19=arg[4]? arg[4][5] : 0;
+  a20=arg[1]? arg[1][1] : 0;
+  a19=(a19*a20);
+  a17=(a17+a19);
+  a19=arg[4]? arg[4][6] : 0;
+  a21=arg[1]? arg[1][2] : 0;
+  a19=(a19*a21);
+  a22=arg[4]? arg[4][7] : 0;
+  a23=arg[1]? arg[1][3] : 0;
+  a22=(a22*a23);
+  a19=(a19+a22);
+  a17=(a17+a19);
+  a17=(a00*a17);
+  a16=(a16+a17);
+  a15=(a15*a16);
+  a14=(a14*a15);
+  a13=(a13+a14);
+  a13=(a06*a13);
+  a15=arg[3]? arg[3][4] : 0;
+  a16=arg[2]? arg[2][0] : 0;
+  a17=arg[0]? arg[0][1] : 0;
+  a19=(a16-a17);
+  a07=(a07*a18);
+  a09=(a09*a20);
+  a07=(a07+a09);
+  a10=(a10*a21);
+  a12=(a12*a23);
   a10=(a10+a12);
   a07=(a07+a10);
-  a07=(a00*a07);
-  a10=arg[0]? arg[0][3] : 0;
-  a12=(a07-a10);
-  a13=arg[4]? arg[4][10] : 0;
-  a14=arg[3]? arg[3][8] : 0;
-  a15=arg[2]? arg[2][1] : 0;
-  a16=arg[4]? arg[4][4] : 0;
-  a17=arg[1]? arg[1][0] : 0;
-  a16=(a16*a17);
-  a18=arg[4]? arg[4][5] : 0;
-  a19=arg[1]? arg[1][1] : 0;
-  a18=(a18*a19);
-  a16=(a16+a18);
-  a18=arg[4]? arg[4][6] : 0;
-  a20=arg[1]? arg[1][2] : 0;
-  a18=(a18*a20);
-  a21=arg[4]? arg[4][7] : 0;
-  a22=arg[1]? arg[1][3] : 0;
-  a21=(a21*a22);
-  a18=(a18+a21);
-  a16=(a16+a18);
-  a16=(a00*a16);
-  a15=(a15+a16);
-  a14=(a14*a15);
-  a13=(a13*a14);
-  a12=(a12+a13);
-  a12=(a05*a12);
-  a14=arg[3]? arg[3][4] : 0;
-  a15=arg[2]? arg[2][0] : 0;
-  a16=arg[0]? arg[0][1] : 0;
-  a18=(a15-a16);
-  a06=(a06*a17);
-  a08=(a08*a19);
-  a06=(a06+a08);
-  a09=(a09*a20);
-  a11=(a11*a22);
-  a09=(a09+a11);
-  a06=(a06+a09);
-  a00=(a00*a06);
-  a18=(a18+a00);
-  a18=(a14*a18);
-  a12=(a12+a18);
-  a04=(a04+a12);
-  if (res[0]!=0) res[0][2]=a04;
-  a01=(a01*a02);
-  a04=arg[3]? arg[3][3] : 0;
-  a12=arg[0]? arg[0][2] : 0;
-  a18=(a10-a12);
-  a18=(a04*a18);
-  a06=arg[3]? arg[3][2] : 0;
-  a09=arg[0]? arg[0][0] : 0;
-  a11=(a16-a09);
-  a11=(a06*a11);
-  a18=(a18+a11);
-  a01=(a01+a18);
-  if (res[0]!=0) res[0][3]=a01;
-  if (res[0]!=0) res[0][4]=a09;
-  a12=(a12-a10);
-  a04=(a04*a12);
-  a09=(a09-a16);
-  a06=(a06*a09);
-  a04=(a04+a06);
-  a02=(a04/a02);
-  a02=(-a02);
-  if (res[0]!=0) res[0][5]=a02;
-  a10=(a10-a07);
-  a10=(a10-a13);
-  a05=(a05*a10);
-  a16=(a16-a15);
-  a16=(a16-a00);
-  a14=(a14*a16);
-  a05=(a05+a14);
-  a04=(a04-a05);
-  a04=(a04/a03);
-  if (res[0]!=0) res[0][6]=a04;
+  a00=(a00*a07);
+  a19=(a19+a00);
+  a19=(a15*a19);
+  a13=(a13+a19);
+  a13=(a05+a13);
+  a13=(a01*a13);
+  if (res[0]!=0) res[0][2]=a13;
+  a02=(a02*a03);
+  a13=arg[3]? arg[3][3] : 0;
+  a19=arg[0]? arg[0][2] : 0;
+  a07=(a11-a19);
+  a07=(a13*a07);
+  a10=arg[3]? arg[3][2] : 0;
+  a12=arg[0]? arg[0][0] : 0;
+  a23=(a17-a12);
+  a23=(a10*a23);
+  a07=(a07+a23);
+  a02=(a02+a07);
+  if (res[0]!=0) res[0][3]=a02;
+  if (res[0]!=0) res[0][4]=a12;
+  a19=(a19-a11);
+  a13=(a13*a19);
+  a12=(a12-a17);
+  a10=(a10*a12);
+  a13=(a13+a10);
+  a03=(a13/a03);
+  a03=(-a03);
+  if (res[0]!=0) res[0][5]=a03;
+  a11=(a11-a08);
+  a11=(a11-a14);
+  a06=(a06*a11);
+  a17=(a17-a16);
+  a17=(a17-a00);
+  a15=(a15*a17);
+  a06=(a06+a15);
+  a06=(a01*a06);
+  a13=(a13-a06);
+  a06=1.;
+  a06=(a06-a01);
+  a05=(a05*a06);
+  a13=(a13-a05);
+  a13=(a13/a04);
+  if (res[0]!=0) res[0][6]=a13;
   return 0;
 }
 
@@ -624,22 +647,34 @@ CASADI_SYMBOL_EXPORT int vbi_pre_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
   return 0;
 }
 
-/* vbi_time:(p[9],k[4],s[12])->(g[4]) */
+/* vbi_time:(p[9],k[4],s[13])->(g[6]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a0, a1;
+  casadi_real a0, a1, a2;
   a0=arg[1]? arg[1][0] : 0;
-  a1=arg[2]? arg[2][0] : 0;
+  a1=1.;
+  a2=arg[2]? arg[2][10] : 0;
+  a1=(a1-a2);
   a1=(a0*a1);
   if (res[0]!=0) res[0][0]=a1;
-  a1=arg[2]? arg[2][1] : 0;
-  a1=(a0*a1);
+  a1=arg[2]? arg[2][9] : 0;
+  a1=(a1*a2);
   if (res[0]!=0) res[0][1]=a1;
-  a1=arg[2]? arg[2][2] : 0;
+  a1=arg[2]? arg[2][0] : 0;
+  a1=(a2*a1);
   a1=(a0*a1);
   if (res[0]!=0) res[0][2]=a1;
+  a1=arg[2]? arg[2][1] : 0;
+  a1=(a2*a1);
+  a1=(a0*a1);
+  if (res[0]!=0) res[0][3]=a1;
+  a1=arg[2]? arg[2][2] : 0;
+  a1=(a2*a1);
+  a1=(a0*a1);
+  if (res[0]!=0) res[0][4]=a1;
   a1=arg[2]? arg[2][3] : 0;
-  a0=(a0*a1);
-  if (res[0]!=0) res[0][3]=a0;
+  a2=(a2*a1);
+  a0=(a0*a2);
+  if (res[0]!=0) res[0][5]=a0;
   return 0;
 }
 
@@ -697,7 +732,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* vbi_time_sparsity_in(casadi_int i) {
 
 CASADI_SYMBOL_EXPORT const casadi_int* vbi_time_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s0;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }
@@ -718,10 +753,10 @@ CASADI_SYMBOL_EXPORT int vbi_time_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* vbi_fg:(xv[4],e[8],r[2],p[9],s[12],k[4],g[4])->(xvdot[4],Q[4]) */
+/* vbi_fg:(xv[4],e[8],r[2],p[9],s[13],k[4],g[6])->(xvdot[4],Q[4]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][2] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][3] : 0;
@@ -740,83 +775,88 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=(-a02);
   if (res[0]!=0) res[0][2]=a02;
   a02=arg[5]? arg[5][3] : 0;
-  a00=arg[3]? arg[3][5] : 0;
-  a04=arg[4]? arg[4][9] : 0;
-  a06=arg[4]? arg[4][0] : 0;
-  a07=arg[1]? arg[1][4] : 0;
-  a07=(a06*a07);
-  a08=arg[4]? arg[4][1] : 0;
-  a09=arg[1]? arg[1][5] : 0;
-  a09=(a08*a09);
-  a07=(a07+a09);
-  a09=arg[4]? arg[4][2] : 0;
-  a10=arg[1]? arg[1][6] : 0;
+  a00=arg[4]? arg[4][10] : 0;
+  a04=arg[3]? arg[3][5] : 0;
+  a06=arg[4]? arg[4][9] : 0;
+  a07=arg[4]? arg[4][0] : 0;
+  a08=arg[1]? arg[1][4] : 0;
+  a08=(a07*a08);
+  a09=arg[4]? arg[4][1] : 0;
+  a10=arg[1]? arg[1][5] : 0;
   a10=(a09*a10);
-  a11=arg[4]? arg[4][3] : 0;
-  a12=arg[1]? arg[1][7] : 0;
-  a12=(a11*a12);
-  a10=(a10+a12);
-  a07=(a07+a10);
-  a07=(a04*a07);
-  a01=(a01-a07);
-  a07=arg[4]? arg[4][10] : 0;
-  a10=arg[3]? arg[3][8] : 0;
-  a12=arg[2]? arg[2][1] : 0;
-  a13=arg[4]? arg[4][4] : 0;
-  a14=arg[1]? arg[1][0] : 0;
-  a13=(a13*a14);
-  a15=arg[4]? arg[4][5] : 0;
-  a16=arg[1]? arg[1][1] : 0;
-  a15=(a15*a16);
-  a13=(a13+a15);
-  a15=arg[4]? arg[4][6] : 0;
-  a17=arg[1]? arg[1][2] : 0;
-  a15=(a15*a17);
-  a18=arg[4]? arg[4][7] : 0;
-  a19=arg[1]? arg[1][3] : 0;
-  a18=(a18*a19);
-  a15=(a15+a18);
-  a13=(a13+a15);
-  a13=(a04*a13);
-  a12=(a12+a13);
-  a10=(a10*a12);
-  a07=(a07*a10);
-  a01=(a01-a07);
-  a00=(a00*a01);
-  a01=arg[3]? arg[3][4] : 0;
-  a07=arg[2]? arg[2][0] : 0;
-  a05=(a05-a07);
-  a14=(a06*a14);
-  a16=(a08*a16);
+  a08=(a08+a10);
+  a10=arg[4]? arg[4][2] : 0;
+  a11=arg[1]? arg[1][6] : 0;
+  a11=(a10*a11);
+  a12=arg[4]? arg[4][3] : 0;
+  a13=arg[1]? arg[1][7] : 0;
+  a13=(a12*a13);
+  a11=(a11+a13);
+  a08=(a08+a11);
+  a08=(a06*a08);
+  a01=(a01-a08);
+  a08=arg[4]? arg[4][11] : 0;
+  a11=arg[3]? arg[3][8] : 0;
+  a13=arg[2]? arg[2][1] : 0;
+  a14=arg[4]? arg[4][4] : 0;
+  a15=arg[1]? arg[1][0] : 0;
+  a14=(a14*a15);
+  a16=arg[4]? arg[4][5] : 0;
+  a17=arg[1]? arg[1][1] : 0;
+  a16=(a16*a17);
   a14=(a14+a16);
+  a16=arg[4]? arg[4][6] : 0;
+  a18=arg[1]? arg[1][2] : 0;
+  a16=(a16*a18);
+  a19=arg[4]? arg[4][7] : 0;
+  a20=arg[1]? arg[1][3] : 0;
+  a19=(a19*a20);
+  a16=(a16+a19);
+  a14=(a14+a16);
+  a14=(a06*a14);
+  a13=(a13+a14);
+  a11=(a11*a13);
+  a08=(a08*a11);
+  a01=(a01-a08);
+  a04=(a04*a01);
+  a01=arg[3]? arg[3][4] : 0;
+  a08=arg[2]? arg[2][0] : 0;
+  a05=(a05-a08);
+  a15=(a07*a15);
   a17=(a09*a17);
-  a19=(a11*a19);
-  a17=(a17+a19);
-  a14=(a14+a17);
-  a14=(a04*a14);
-  a05=(a05-a14);
+  a15=(a15+a17);
+  a18=(a10*a18);
+  a20=(a12*a20);
+  a18=(a18+a20);
+  a15=(a15+a18);
+  a06=(a06*a15);
+  a05=(a05-a06);
   a01=(a01*a05);
-  a00=(a00+a01);
+  a04=(a04+a01);
+  a00=(a00*a04);
+  a03=(a03-a00);
+  a00=arg[6]? arg[6][0] : 0;
   a03=(a03-a00);
   a02=(a02*a03);
   if (res[0]!=0) res[0][3]=a02;
-  a04=(a04*a00);
-  a06=(a06*a04);
-  a00=arg[6]? arg[6][0] : 0;
-  a06=(a06-a00);
-  if (res[1]!=0) res[1][0]=a06;
-  a08=(a08*a04);
-  a06=arg[6]? arg[6][1] : 0;
-  a08=(a08-a06);
-  if (res[1]!=0) res[1][1]=a08;
-  a09=(a09*a04);
-  a08=arg[6]? arg[6][2] : 0;
-  a09=(a09-a08);
-  if (res[1]!=0) res[1][2]=a09;
-  a11=(a11*a04);
-  a04=arg[6]? arg[6][3] : 0;
-  a11=(a11-a04);
-  if (res[1]!=0) res[1][3]=a11;
+  a02=arg[6]? arg[6][1] : 0;
+  a02=(a02*a04);
+  a07=(a07*a02);
+  a04=arg[6]? arg[6][2] : 0;
+  a07=(a07-a04);
+  if (res[1]!=0) res[1][0]=a07;
+  a09=(a09*a02);
+  a07=arg[6]? arg[6][3] : 0;
+  a09=(a09-a07);
+  if (res[1]!=0) res[1][1]=a09;
+  a10=(a10*a02);
+  a09=arg[6]? arg[6][4] : 0;
+  a10=(a10-a09);
+  if (res[1]!=0) res[1][2]=a10;
+  a12=(a12*a02);
+  a02=arg[6]? arg[6][5] : 0;
+  a12=(a12-a02);
+  if (res[1]!=0) res[1][3]=a12;
   return 0;
 }
 
@@ -876,7 +916,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* vbi_fg_sparsity_in(casadi_int i) {
     case 3: return casadi_s3;
     case 4: return casadi_s4;
     case 5: return casadi_s0;
-    case 6: return casadi_s0;
+    case 6: return casadi_s7;
     default: return 0;
   }
 }
@@ -905,11 +945,11 @@ CASADI_SYMBOL_EXPORT int vbi_fg_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* vbi_fyg:(xv[4],e[8],r[2],p[9],s[12],k[4],g[4])->(xvdot[4],Q[4],y[7]) */
+/* vbi_fyg:(xv[4],e[8],r[2],p[9],s[13],k[4],g[6])->(xvdot[4],Q[4],y[7]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26;
+  casadi_real a24, a25, a26, a27;
   a00=arg[0]? arg[0][2] : 0;
   if (res[0]!=0) res[0][0]=a00;
   a01=arg[0]? arg[0][3] : 0;
@@ -928,104 +968,110 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=(-a02);
   if (res[0]!=0) res[0][2]=a02;
   a08=arg[5]? arg[5][3] : 0;
-  a09=arg[3]? arg[3][5] : 0;
-  a10=arg[4]? arg[4][9] : 0;
-  a11=arg[4]? arg[4][0] : 0;
-  a12=arg[1]? arg[1][4] : 0;
-  a12=(a11*a12);
-  a13=arg[4]? arg[4][1] : 0;
-  a14=arg[1]? arg[1][5] : 0;
-  a14=(a13*a14);
-  a12=(a12+a14);
-  a14=arg[4]? arg[4][2] : 0;
-  a15=arg[1]? arg[1][6] : 0;
+  a09=arg[4]? arg[4][10] : 0;
+  a10=arg[3]? arg[3][5] : 0;
+  a11=arg[4]? arg[4][9] : 0;
+  a12=arg[4]? arg[4][0] : 0;
+  a13=arg[1]? arg[1][4] : 0;
+  a13=(a12*a13);
+  a14=arg[4]? arg[4][1] : 0;
+  a15=arg[1]? arg[1][5] : 0;
   a15=(a14*a15);
-  a16=arg[4]? arg[4][3] : 0;
-  a17=arg[1]? arg[1][7] : 0;
-  a17=(a16*a17);
-  a15=(a15+a17);
-  a12=(a12+a15);
-  a12=(a10*a12);
-  a15=(a01-a12);
-  a17=arg[4]? arg[4][10] : 0;
-  a18=arg[3]? arg[3][8] : 0;
-  a19=arg[2]? arg[2][1] : 0;
-  a20=arg[4]? arg[4][4] : 0;
-  a21=arg[1]? arg[1][0] : 0;
-  a20=(a20*a21);
-  a22=arg[4]? arg[4][5] : 0;
-  a23=arg[1]? arg[1][1] : 0;
-  a22=(a22*a23);
-  a20=(a20+a22);
-  a22=arg[4]? arg[4][6] : 0;
-  a24=arg[1]? arg[1][2] : 0;
-  a22=(a22*a24);
-  a25=arg[4]? arg[4][7] : 0;
-  a26=arg[1]? arg[1][3] : 0;
-  a25=(a25*a26);
-  a22=(a22+a25);
-  a20=(a20+a22);
-  a20=(a10*a20);
-  a19=(a19+a20);
-  a18=(a18*a19);
-  a17=(a17*a18);
-  a15=(a15-a17);
-  a15=(a09*a15);
-  a18=arg[3]? arg[3][4] : 0;
-  a19=arg[2]? arg[2][0] : 0;
-  a20=(a07-a19);
-  a21=(a11*a21);
-  a23=(a13*a23);
+  a13=(a13+a15);
+  a15=arg[4]? arg[4][2] : 0;
+  a16=arg[1]? arg[1][6] : 0;
+  a16=(a15*a16);
+  a17=arg[4]? arg[4][3] : 0;
+  a18=arg[1]? arg[1][7] : 0;
+  a18=(a17*a18);
+  a16=(a16+a18);
+  a13=(a13+a16);
+  a13=(a11*a13);
+  a16=(a01-a13);
+  a18=arg[4]? arg[4][11] : 0;
+  a19=arg[3]? arg[3][8] : 0;
+  a20=arg[2]? arg[2][1] : 0;
+  a21=arg[4]? arg[4][4] : 0;
+  a22=arg[1]? arg[1][0] : 0;
+  a21=(a21*a22);
+  a23=arg[4]? arg[4][5] : 0;
+  a24=arg[1]? arg[1][1] : 0;
+  a23=(a23*a24);
   a21=(a21+a23);
+  a23=arg[4]? arg[4][6] : 0;
+  a25=arg[1]? arg[1][2] : 0;
+  a23=(a23*a25);
+  a26=arg[4]? arg[4][7] : 0;
+  a27=arg[1]? arg[1][3] : 0;
+  a26=(a26*a27);
+  a23=(a23+a26);
+  a21=(a21+a23);
+  a21=(a11*a21);
+  a20=(a20+a21);
+  a19=(a19*a20);
+  a18=(a18*a19);
+  a16=(a16-a18);
+  a16=(a10*a16);
+  a19=arg[3]? arg[3][4] : 0;
+  a20=arg[2]? arg[2][0] : 0;
+  a21=(a07-a20);
+  a22=(a12*a22);
   a24=(a14*a24);
-  a26=(a16*a26);
-  a24=(a24+a26);
-  a21=(a21+a24);
-  a21=(a10*a21);
-  a20=(a20-a21);
-  a20=(a18*a20);
-  a15=(a15+a20);
-  a04=(a04-a15);
+  a22=(a22+a24);
+  a25=(a15*a25);
+  a27=(a17*a27);
+  a25=(a25+a27);
+  a22=(a22+a25);
+  a22=(a11*a22);
+  a21=(a21-a22);
+  a21=(a19*a21);
+  a16=(a16+a21);
+  a21=(a09*a16);
+  a04=(a04-a21);
+  a21=arg[6]? arg[6][0] : 0;
+  a04=(a04-a21);
   a08=(a08*a04);
   if (res[0]!=0) res[0][3]=a08;
-  a15=(a10*a15);
-  a11=(a11*a15);
-  a04=arg[6]? arg[6][0] : 0;
-  a11=(a11-a04);
-  if (res[1]!=0) res[1][0]=a11;
-  a13=(a13*a15);
-  a11=arg[6]? arg[6][1] : 0;
-  a13=(a13-a11);
-  if (res[1]!=0) res[1][1]=a13;
-  a14=(a14*a15);
-  a13=arg[6]? arg[6][2] : 0;
-  a14=(a14-a13);
-  if (res[1]!=0) res[1][2]=a14;
-  a16=(a16*a15);
-  a15=arg[6]? arg[6][3] : 0;
-  a16=(a16-a15);
-  if (res[1]!=0) res[1][3]=a16;
-  a16=arg[4]? arg[4][8] : 0;
-  if (res[2]!=0) res[2][0]=a16;
-  if (res[2]!=0) res[2][1]=a10;
-  a10=arg[5]? arg[5][0] : 0;
-  a12=(a12-a01);
-  a12=(a12+a17);
-  a09=(a09*a12);
-  a19=(a19-a07);
-  a19=(a19+a21);
-  a18=(a18*a19);
-  a09=(a09+a18);
-  a10=(a10+a09);
-  if (res[2]!=0) res[2][2]=a10;
-  a10=arg[5]? arg[5][1] : 0;
+  a04=arg[6]? arg[6][1] : 0;
+  a04=(a04*a16);
+  a12=(a12*a04);
+  a16=arg[6]? arg[6][2] : 0;
+  a12=(a12-a16);
+  if (res[1]!=0) res[1][0]=a12;
+  a14=(a14*a04);
+  a12=arg[6]? arg[6][3] : 0;
+  a14=(a14-a12);
+  if (res[1]!=0) res[1][1]=a14;
+  a15=(a15*a04);
+  a14=arg[6]? arg[6][4] : 0;
+  a15=(a15-a14);
+  if (res[1]!=0) res[1][2]=a15;
+  a17=(a17*a04);
+  a04=arg[6]? arg[6][5] : 0;
+  a17=(a17-a04);
+  if (res[1]!=0) res[1][3]=a17;
+  a17=arg[4]? arg[4][8] : 0;
+  if (res[2]!=0) res[2][0]=a17;
+  if (res[2]!=0) res[2][1]=a11;
+  a11=arg[5]? arg[5][0] : 0;
+  a13=(a13-a01);
+  a13=(a13+a18);
+  a10=(a10*a13);
+  a20=(a20-a07);
+  a20=(a20+a22);
+  a19=(a19*a20);
+  a10=(a10+a19);
+  a11=(a11+a10);
+  a09=(a09*a11);
+  if (res[2]!=0) res[2][2]=a09;
+  a09=arg[5]? arg[5][1] : 0;
   a01=(a01-a00);
   a03=(a03*a01);
   a07=(a07-a06);
   a05=(a05*a07);
   a03=(a03+a05);
-  a10=(a10+a03);
-  if (res[2]!=0) res[2][3]=a10;
+  a09=(a09+a03);
+  if (res[2]!=0) res[2][3]=a09;
   if (res[2]!=0) res[2][4]=a06;
   if (res[2]!=0) res[2][5]=a02;
   if (res[2]!=0) res[2][6]=a08;
@@ -1089,7 +1135,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* vbi_fyg_sparsity_in(casadi_int i) {
     case 3: return casadi_s3;
     case 4: return casadi_s4;
     case 5: return casadi_s0;
-    case 6: return casadi_s0;
+    case 6: return casadi_s7;
     default: return 0;
   }
 }
@@ -1114,6 +1160,158 @@ CASADI_SYMBOL_EXPORT int vbi_fyg_work(casadi_int *sz_arg, casadi_int* sz_res, ca
 CASADI_SYMBOL_EXPORT int vbi_fyg_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* vbi_touch:(xv[4],e[8],r[2],p[9],s[13],k[4],g[6])->(P) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17;
+  a00=arg[5]? arg[5][0] : 0;
+  a01=arg[3]? arg[3][5] : 0;
+  a02=arg[4]? arg[4][9] : 0;
+  a03=arg[4]? arg[4][0] : 0;
+  a04=arg[1]? arg[1][4] : 0;
+  a04=(a03*a04);
+  a05=arg[4]? arg[4][1] : 0;
+  a06=arg[1]? arg[1][5] : 0;
+  a06=(a05*a06);
+  a04=(a04+a06);
+  a06=arg[4]? arg[4][2] : 0;
+  a07=arg[1]? arg[1][6] : 0;
+  a07=(a06*a07);
+  a08=arg[4]? arg[4][3] : 0;
+  a09=arg[1]? arg[1][7] : 0;
+  a09=(a08*a09);
+  a07=(a07+a09);
+  a04=(a04+a07);
+  a04=(a02*a04);
+  a07=arg[0]? arg[0][3] : 0;
+  a04=(a04-a07);
+  a07=arg[4]? arg[4][11] : 0;
+  a09=arg[3]? arg[3][8] : 0;
+  a10=arg[2]? arg[2][1] : 0;
+  a11=arg[4]? arg[4][4] : 0;
+  a12=arg[1]? arg[1][0] : 0;
+  a11=(a11*a12);
+  a13=arg[4]? arg[4][5] : 0;
+  a14=arg[1]? arg[1][1] : 0;
+  a13=(a13*a14);
+  a11=(a11+a13);
+  a13=arg[4]? arg[4][6] : 0;
+  a15=arg[1]? arg[1][2] : 0;
+  a13=(a13*a15);
+  a16=arg[4]? arg[4][7] : 0;
+  a17=arg[1]? arg[1][3] : 0;
+  a16=(a16*a17);
+  a13=(a13+a16);
+  a11=(a11+a13);
+  a11=(a02*a11);
+  a10=(a10+a11);
+  a09=(a09*a10);
+  a07=(a07*a09);
+  a04=(a04+a07);
+  a01=(a01*a04);
+  a04=arg[3]? arg[3][4] : 0;
+  a07=arg[2]? arg[2][0] : 0;
+  a09=arg[0]? arg[0][1] : 0;
+  a07=(a07-a09);
+  a03=(a03*a12);
+  a05=(a05*a14);
+  a03=(a03+a05);
+  a06=(a06*a15);
+  a08=(a08*a17);
+  a06=(a06+a08);
+  a03=(a03+a06);
+  a02=(a02*a03);
+  a07=(a07+a02);
+  a04=(a04*a07);
+  a01=(a01+a04);
+  a00=(a00+a01);
+  if (res[0]!=0) res[0][0]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int vbi_touch(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int vbi_touch_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void vbi_touch_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void vbi_touch_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void vbi_touch_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int vbi_touch_n_in(void) { return 7;}
+
+CASADI_SYMBOL_EXPORT casadi_int vbi_touch_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real vbi_touch_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* vbi_touch_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "xv";
+    case 1: return "e";
+    case 2: return "r";
+    case 3: return "p";
+    case 4: return "s";
+    case 5: return "k";
+    case 6: return "g";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* vbi_touch_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "P";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* vbi_touch_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s3;
+    case 4: return casadi_s4;
+    case 5: return casadi_s0;
+    case 6: return casadi_s7;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* vbi_touch_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s8;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int vbi_touch_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int vbi_touch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 7*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;

@@ -143,6 +143,24 @@ int vbi_fyg_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw
 #define vbi_fyg_SZ_RES 3
 #define vbi_fyg_SZ_IW 0
 #define vbi_fyg_SZ_W 0
+int vbi_touch(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int vbi_touch_checkout(void);
+void vbi_touch_release(int mem);
+void vbi_touch_incref(void);
+void vbi_touch_decref(void);
+casadi_int vbi_touch_n_in(void);
+casadi_int vbi_touch_n_out(void);
+casadi_real vbi_touch_default_in(casadi_int i);
+const char* vbi_touch_name_in(casadi_int i);
+const char* vbi_touch_name_out(casadi_int i);
+const casadi_int* vbi_touch_sparsity_in(casadi_int i);
+const casadi_int* vbi_touch_sparsity_out(casadi_int i);
+int vbi_touch_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int vbi_touch_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define vbi_touch_SZ_ARG 7
+#define vbi_touch_SZ_RES 1
+#define vbi_touch_SZ_IW 0
+#define vbi_touch_SZ_W 0
 void model_casadi_version(int* major, int* minor, int* patch);
 int model_casadi_int_size(void);
 int model_casadi_real_size(void);
