@@ -74,7 +74,9 @@ def derive_model(vehicle_ref: str | Path, modes: int, folder: Path) -> dict[str,
     with _stage("outputs", timings):
         reported = outputs.outputs(system, eqs, static)
     folder.parent.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    # not ".<name>.": a folder named "model" would give ".model.c1x2..", and CasADi refuses a
+    # path holding the name of the file it writes ("model.c")
+    work = Path(tempfile.mkdtemp(prefix=f".{folder.name}-", dir=folder.parent))
     try:
         with _stage("emit", timings):
             emitted = emit.emit(system, eqs, static, reported)

@@ -51,3 +51,14 @@ def test_derivation_is_reproducible(tmp_path):
     derive_model("half6", 4, first)  # replaces the folder in place
     assert_same_tree(first, second)
     assert sorted(p.name for p in first.parent.iterdir()) == ["half6_n4"], "left-overs"
+
+
+def test_any_folder_name_is_derived_into(tmp_path, monkeypatch):
+    """The work folder beside the target gets a random name; for a target named `model`
+    whose random part starts with `c` the path holds `model.c`, the file CasADi writes, which
+    it refuses. Whatever the random part, the derivation lands."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "_get_candidate_names", lambda: iter(["c0ffee", "c0ffef"]))
+    derive_model("quarter", 1, tmp_path / "model")
+    assert (tmp_path / "model" / "model.c").exists()
