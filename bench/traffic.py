@@ -1,7 +1,9 @@
 """The cost of traffic (issue: several vehicles at once): runs of 1, 2, 4 and 8 half6 cars
 following each other 15 m apart at 20 m/s over the Table 1 bridge, at n modes, best of
 `repeat`, time per RK4 step; the cost should grow linearly with the vehicles (axles x modes),
-and one vehicle as a scenario costs what one crossing costs.
+and one vehicle as a scenario costs what one crossing costs. A one-vehicle scenario carries
+the ride comfort channels, as `vbi simulate` does (several vehicles do not): it is compared
+with a crossing that carries them too, and the linear fit is over 2, 4 and 8 vehicles.
 """
 
 from __future__ import annotations
@@ -45,12 +47,13 @@ def run(modes: tuple[int, ...] = (4, 20), counts: tuple[int, ...] = (1, 2, 4, 8)
         best = float("inf")
         for _ in range(repeat):
             start = time.perf_counter()
-            execute(model, prepared, 1e-3, keep_series=False)
+            execute(model, prepared, 1e-3, keep_series=False, comfort=True)
             best = min(best, time.perf_counter() - start)
         single = best / prepared.crossing.n_steps
-        slope, intercept = np.polyfit(counts, per_step, 1)
-        fit = np.polyval([slope, intercept], counts)
-        residual = float(np.max(np.abs(fit - per_step) / per_step))
+        several = [(c, s) for c, s in zip(counts, per_step, strict=True) if c > 1]
+        x, y = np.array(several).T
+        fit = np.polyval(np.polyfit(x, y, 1), x)
+        residual = float(np.max(np.abs(fit - y) / y))
         rows.append({"modes": n, "counts": list(counts),
                      "us_per_step": [1e6 * s for s in per_step],
                      "us_per_step_crossing": 1e6 * single,

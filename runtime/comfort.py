@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from runtime.params import InputError
 
@@ -156,6 +155,8 @@ def weight_series(a: np.ndarray, dt: float, weighting: str) -> np.ndarray:
     advanced over a step by its exact solution for a linear input,
     xi(t + dt) = e^(p dt) xi + dt (phi1 - phi2) u(t) + dt phi2 u(t + dt).
     """
+    from scipy.signal import lfilter  # a second to import: only where a series is weighted
+
     u = _series(a, "acceleration")
     dt = _positive(dt, "dt")
     A, B, C, D = state_space(weighting)

@@ -36,7 +36,7 @@ def schedule(batch_steps: list[int], jobs: int) -> list[int]:
 def test_batches_hold_every_case_once_longest_first(jobs):
     rng = random.Random(jobs)
     steps = [rng.randint(500, 60_000) for _ in range(3000)]
-    parts = batches(steps, jobs)
+    parts = batches(steps, jobs, width=1)
     flat = [i for batch in parts for i in batch]
     assert sorted(flat) == list(range(len(steps)))
     assert all(steps[a] >= steps[b] for a, b in itertools.pairwise(flat))
@@ -51,7 +51,7 @@ def test_batches_hold_every_case_once_longest_first(jobs):
 
 
 def test_short_cases_share_a_batch_of_at_least_the_minimum():
-    parts = batches([100] * 1000, 2)
+    parts = batches([100] * 1000, 2, width=1)
     assert all(len(batch) >= BATCH_STEPS // 100 for batch in parts[:-1])
     assert batches([], 2) == []
 
@@ -61,8 +61,31 @@ def test_the_paper_sweep_is_balanced_over_two_threads(half6):
     plans = [simulation.prepare(half6, {**values, "v": float(v)}, 0.001)
              for v in range(2, 71, 2)]
     steps = [p.crossing.n_steps for p in plans]
-    load = schedule([sum(steps[i] for i in b) for b in batches(steps, 2)], 2)
+    load = schedule([sum(steps[i] for i in b) for b in batches(steps, 2, width=1)], 2)
     assert max(load) / (sum(steps) / 2) < 1.03
+
+
+@pytest.mark.parametrize(("cases", "jobs", "width"), [(35, 1, 8), (35, 2, 8), (3000, 2, 4),
+                                                      (9, 2, 8)])
+def test_batches_for_lanes_mix_long_and_short_and_are_balanced(cases, jobs, width):
+    """With lanes every batch holds at least 2 W cases (where there are 2 W per thread), at
+    least one batch per thread; the batches' steps differ by at most the longest case, and
+    each batch's longest case is among the first (count) longest ones."""
+    rng = random.Random(cases)
+    steps = [rng.randint(500, 60_000) for _ in range(cases)]
+    parts = batches(steps, jobs, width=width)
+    flat = sorted(i for batch in parts for i in batch)
+    assert flat == list(range(cases))
+    assert len(parts) >= min(jobs, cases)
+    if cases >= 2 * width * jobs:
+        assert all(len(batch) >= 2 * width for batch in parts)
+    sizes = [sum(steps[i] for i in batch) for batch in parts]
+    assert max(sizes) - min(sizes) <= max(steps)
+    longest = sorted(range(cases), key=lambda i: -steps[i])[:len(parts)]
+    assert sorted(batch[0] for batch in parts) == sorted(longest)
+    # a store's or a cluster's chunks are cut by size, as without lanes
+    assert batches(steps, jobs, most=1e5, width=width) == batches(steps, jobs, most=1e5,
+                                                                  width=1)
 
 
 def one_by_one(model, plans, roads):
