@@ -96,13 +96,6 @@ typedef struct {
     double *memory;       /* the lanes' scalar arrays */
 } lanes;
 
-static void grow(vbi_int *into, vbi_work work) {
-    vbi_int size[4];
-    work(&size[0], &size[1], &size[2], &size[3]);
-    for (int i = 0; i < 4; ++i)
-        if (size[i] > into[i]) into[i] = size[i];
-}
-
 #if VBI_LANES > 1
 /* Whether run a can share lanes with run b: the same lane functions in the same places. */
 static int same_shape(const vbi_run *a, const vbi_run *b) {

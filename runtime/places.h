@@ -151,6 +151,15 @@ static inline long step_pieces(const double *events, long n_events, double dt, d
     return m;
 }
 
+/* The largest of each workspace size (arguments, results, integer and real work) that the
+ * emitted functions ask for, into into[4]. */
+static inline void grow(vbi_int *into, vbi_work work) {
+    vbi_int size[4];
+    work(&size[0], &size[1], &size[2], &size[3]);
+    for (int i = 0; i < 4; ++i)
+        if (size[i] > into[i]) into[i] = size[i];
+}
+
 /* The bridge outputs D eta + A eta'' into y. */
 static inline void bridge_outputs(const vbi_bridge *b, const double *eta, const double *eta_dd,
                            double *y) {

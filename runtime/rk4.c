@@ -86,13 +86,6 @@ typedef struct {
     double *piece_at, *piece_h; /* a step's pieces between events (places.h step_pieces) */
 } workspace;
 
-static void grow(vbi_int *into, vbi_work work) {
-    vbi_int size[4];
-    work(&size[0], &size[1], &size[2], &size[3]);
-    for (int i = 0; i < 4; ++i)
-        if (size[i] > into[i]) into[i] = size[i];
-}
-
 /* The filters' A by rows, compressed to their nonzeros. */
 static int open_filters(const vbi_run *run, workspace *ws) {
     long count = 0, n_rows = 0;
