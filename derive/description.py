@@ -9,11 +9,15 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import sympy as sp
+
+from formats import expressions, files, schema
+from formats.errors import InputError
 
 HERE = Path(__file__).parent
 VEHICLES = HERE / "vehicles"
@@ -33,7 +37,7 @@ KINDS = {
 RESERVED = frozenset({"L", "E", "I", "mu", "c", "v", "x0", "u_dot", "a_fwd"})
 
 
-class DescriptionError(ValueError):
+class DescriptionError(InputError):
     """A vehicle or bridge description that cannot be derived."""
 
 
@@ -116,18 +120,44 @@ def available() -> list[str]:
     return sorted(p.stem for p in VEHICLES.glob("*.toml")) + list(HSLM_NAMES)
 
 
-def read_parameters(table: dict, where: str) -> tuple[Parameter, ...]:
+# The schema of a description: keys allowed in each table, and those required.
+TOP_KEYS = ("name", "title", "body", "parameters", "bodies", "links", "contacts", "joints")
+PARAMETER_KEYS = ("value", "unit", "kind", "text")
+BODY_KEYS = ("name", "mass", "pitch", "inertia")
+LINK_KEYS = ("name", "lower", "upper", "k", "c")
+POINT_KEYS = ("body", "arm")
+TIRE_KEYS = ("name", "offset", "wheel", "k", "c")
+FORCE_KEYS = ("name", "offset", "load")
+JOINT_KEYS = ("name", "lead", "follow")
+# Bodies, links, contacts and joints name states and outputs (`y_t1`, `F_c1`): short words.
+PART = re.compile(r"[A-Za-z0-9][A-Za-z0-9_]{0,31}")
+PART_RULE = "1 to 32 letters, digits or '_', starting with a letter or digit"
+MAX_PARTS = 400      # bodies, links, contacts or joints of one vehicle
+TEXT_LENGTH = 200    # characters of a title, unit or parameter text
+
+
+def read_parameters(table: object, where: str) -> tuple[Parameter, ...]:
     params = []
-    for name, entry in table.items():
-        if not isinstance(entry, dict) or not {"value", "unit", "kind", "text"} <= entry.keys():
-            raise DescriptionError(f"{where}: parameter {name!r} needs value, unit, kind and text")
-        if entry["kind"] not in KINDS:
-            raise DescriptionError(
-                f"{where}: parameter {name!r} has kind {entry['kind']!r}; "
-                f"allowed: {', '.join(sorted(KINDS))}")
-        params.append(Parameter(name, float(entry["value"]), entry["unit"], entry["kind"],
-                                entry["text"]))
+    for name, entry in schema.table(table, f"{where}: [parameters]").items():
+        role = f"{where}: parameter {name!r}"
+        schema.name(name, f"{where}: parameter name", schema.IDENTIFIER, schema.IDENTIFIER_RULE)
+        schema.table(entry, role)
+        schema.keys(entry, role, PARAMETER_KEYS, PARAMETER_KEYS)
+        kind = _short(entry["kind"], f"{role} kind")
+        if kind not in KINDS:
+            raise DescriptionError(f"{role} has kind {kind!r}; "
+                                   f"allowed: {', '.join(sorted(KINDS))}")
+        params.append(Parameter(name, schema.number(entry["value"], f"{role} value"),
+                                _short(entry["unit"], f"{role} unit"), kind,
+                                _short(entry["text"], f"{role} text")))
     return tuple(params)
+
+
+def _short(value: object, where: str) -> str:
+    value = schema.text(value, where)
+    if len(value) > TEXT_LENGTH or any(ord(ch) < 32 for ch in value):
+        raise DescriptionError(f"{where} must be one line of at most {TEXT_LENGTH} characters")
+    return value
 
 
 def run_parameters() -> tuple[Parameter, ...]:
@@ -145,28 +175,37 @@ class _Reader:
         self.bodies: set[str] = set()
 
     def symbol(self, name: object, role: str) -> sp.Symbol:
+        schema.text(name, f"{self.where}: {role} (a parameter's name)")
         if name not in self.symbols:
             raise DescriptionError(f"{self.where}: {role} names {name!r}, which is not among "
                                    f"the parameters ({', '.join(self.symbols)})")
         return self.symbols[name]
 
-    def expression(self, text: str, role: str) -> sp.Expr:
-        try:
-            expr = sp.sympify(text, locals=self.symbols)
-        except (sp.SympifyError, TypeError) as err:
-            raise DescriptionError(f"{self.where}: {role} {text!r} is not an expression") from err
-        unknown = expr.free_symbols - set(self.symbols.values())
-        if unknown:
-            raise DescriptionError(f"{self.where}: {role} {text!r} uses unknown names "
-                                   f"{sorted(map(str, unknown))}")
-        return expr
+    def expression(self, text: object, role: str) -> sp.Expr:
+        return expressions.parse(text, self.symbols, f"{self.where}: {role}")
 
     def point(self, entry: object, role: str) -> Point:
-        body = entry.get("body") if isinstance(entry, dict) else None
+        entry = schema.table(entry, f"{self.where}: {role}")
+        schema.keys(entry, f"{self.where}: {role}", POINT_KEYS, ("body",))
+        body = schema.text(entry["body"], f"{self.where}: {role} body")
         if body not in self.bodies:
             raise DescriptionError(f"{self.where}: {role} is on body {body!r}; "
                                    f"bodies are {sorted(self.bodies)}")
-        return Point(body, self.expression(str(entry.get("arm", "0")), f"{role} arm"))
+        return Point(body, self.expression(entry.get("arm", "0"), f"{role} arm"))
+
+    def entries(self, data: dict, key: str, allowed: tuple[str, ...]) -> list[tuple[str, dict]]:
+        """The `[[key]]` tables, each with a safe name of its own, as (label, table)."""
+        items = schema.tables(data.get(key), f"{self.where}: {key}")
+        if len(items) > MAX_PARTS:
+            raise DescriptionError(f"{self.where}: {len(items)} {key}; at most {MAX_PARTS}")
+        out = []
+        for i, entry in enumerate(items, start=1):
+            where = f"{self.where}: [[{key}]] {i}"
+            schema.keys(entry, where, allowed, ("name",))
+            name = schema.name(entry["name"], f"{where} name", PART, PART_RULE)
+            out.append((name, entry))
+        schema.unique((name for name, _ in out), f"{self.where}: [[{key}]]")
+        return out
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
@@ -177,68 +216,73 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     if str(name_or_path).lower() in HSLM_NAMES:
         return parse_vehicle(hslm_description(str(name_or_path)), str(name_or_path).lower())
     if path.suffix != ".toml":
-        path = VEHICLES / f"{name_or_path}.toml"
-        if not path.exists():
-            raise DescriptionError(f"unknown vehicle {name_or_path!r}; "
+        if not schema.NAME.fullmatch(str(name_or_path)) \
+                or not (VEHICLES / f"{name_or_path}.toml").is_file():
+            raise DescriptionError(f"unknown vehicle {str(name_or_path)!r}; "
                                    f"available: {', '.join(available())}")
-    try:
-        source = path.read_text()
-    except OSError as err:
-        raise DescriptionError(f"cannot read vehicle file {path}: {err.strerror}") from None
-    return parse_vehicle(source, str(path))
+        path = VEHICLES / f"{name_or_path}.toml"
+    return parse_vehicle(files.read_text(path, "vehicle file"), f"vehicle file {path}")
 
 
 def parse_vehicle(source: str, where: str) -> Vehicle:
     """A vehicle from the text of its TOML description; `where` names it in messages."""
-    try:
-        data = tomllib.loads(source)
-    except tomllib.TOMLDecodeError as err:
-        raise DescriptionError(f"{where}: malformed TOML: {err}") from err
+    data = files.parse_toml(source, where)
+    schema.keys(data, f"{where}: top level", TOP_KEYS, ("name", "title"))
+    name = schema.name(data["name"], f"{where}: name")
+    title = _short(data["title"], f"{where}: title")
     params = read_parameters(data.get("parameters", {}), where)
     clash = {p.name for p in params} & ({p.name for p in run_parameters()} | RESERVED)
     if clash:
         raise DescriptionError(f"{where}: parameters {sorted(clash)} are names the run gives "
                                f"(reserved: {', '.join(sorted(RESERVED))}, g, convective)")
     read = _Reader(where, params)
-
-    bodies = tuple(_body(read, e) for e in data.get("bodies", []))
-    links = tuple(
-        Link(e["name"], read.point(e["lower"], f"link {e['name']} lower end"),
-             read.point(e["upper"], f"link {e['name']} upper end"),
-             read.symbol(e["k"], f"link {e['name']} stiffness"),
-             read.symbol(e["c"], f"link {e['name']} damping"))
-        for e in data.get("links", []))
-    contacts = tuple(_contact(read, e) for e in data.get("contacts", []))
+    bodies = tuple(_body(read, n, e) for n, e in read.entries(data, "bodies", BODY_KEYS))
+    links = tuple(_link(read, n, e) for n, e in read.entries(data, "links", LINK_KEYS))
+    contacts = tuple(_contact(read, n, e)
+                     for n, e in read.entries(data, "contacts", (*TIRE_KEYS, "load")))
     if not contacts:
-        raise DescriptionError(f"{where}: a vehicle needs at least one contact")
-    joints = _joints(read, data.get("joints", []))
+        raise DescriptionError(f"{where}: a vehicle needs at least one contact ([[contacts]])")
+    joints = _joints(read, read.entries(data, "joints", JOINT_KEYS))
     body = data.get("body")
-    if body is not None and body not in read.bodies:
-        raise DescriptionError(f"{where}: reported body {body!r} is not among the bodies")
-    return Vehicle(data["name"], data["title"], body, params, bodies, links, contacts,
-                   source, joints)
+    if body is not None and schema.text(body, f"{where}: body") not in read.bodies:
+        raise DescriptionError(f"{where}: reported body {body!r} is not among the bodies "
+                               f"{sorted(read.bodies)}")
+    return Vehicle(name, title, body, params, bodies, links, contacts, source, joints)
 
 
-def _body(read: _Reader, entry: dict) -> Body:
-    name = entry.get("name")
-    if not isinstance(name, str) or name in read.bodies:
-        raise DescriptionError(f"{read.where}: every body needs a name of its own, got {name!r}")
+def _body(read: _Reader, name: str, entry: dict) -> Body:
+    role = f"body {name}"
+    if "mass" not in entry:
+        raise DescriptionError(f"{read.where}: {role} has no mass (kg)")
     pitch = entry.get("pitch")
-    if pitch is not None and "inertia" not in entry:
-        raise DescriptionError(f"{read.where}: body {name} pitches ({pitch}) but has no "
-                               "inertia (kg m^2)")
+    if pitch is not None:
+        schema.name(pitch, f"{read.where}: {role} pitch", schema.IDENTIFIER,
+                    schema.IDENTIFIER_RULE)
+    if (pitch is None) != ("inertia" not in entry):
+        raise DescriptionError(f"{read.where}: {role}: give pitch (the angle's name) and "
+                               "inertia (kg m^2) together, or neither")
     read.bodies.add(name)
-    return Body(name, read.expression(str(entry.get("mass")), f"body {name} mass"), pitch,
-                read.expression(str(entry["inertia"]), f"body {name} inertia") if pitch else None)
+    return Body(name, read.expression(entry["mass"], f"{role} mass"), pitch,
+                read.expression(entry["inertia"], f"{role} inertia") if pitch else None)
 
 
-def _joints(read: _Reader, entries: list[dict]) -> tuple[Joint, ...]:
+def _link(read: _Reader, name: str, entry: dict) -> Link:
+    role = f"link {name}"
+    schema.keys(entry, f"{read.where}: {role}", LINK_KEYS, LINK_KEYS)
+    return Link(name, read.point(entry["lower"], f"{role} lower end"),
+                read.point(entry["upper"], f"{role} upper end"),
+                read.symbol(entry["k"], f"{role} stiffness"),
+                read.symbol(entry["c"], f"{role} damping"))
+
+
+def _joints(read: _Reader, entries: list[tuple[str, dict]]) -> tuple[Joint, ...]:
     """Pins between bodies; each follower once, no body pinned to itself, no loop."""
     joints, lead_of = [], {}
-    for entry in entries:
-        role = f"joint {entry.get('name')}"
-        lead = read.point(entry.get("lead", {}), f"{role} lead")
-        follow = read.point(entry.get("follow", {}), f"{role} follower")
+    for name, entry in entries:
+        role = f"joint {name}"
+        schema.keys(entry, f"{read.where}: {role}", JOINT_KEYS, JOINT_KEYS)
+        lead = read.point(entry["lead"], f"{role} lead")
+        follow = read.point(entry["follow"], f"{role} follower")
         if lead.body == follow.body:
             raise DescriptionError(f"{read.where}: {role} joins body {lead.body!r} to itself; "
                                    "a joint pins two different bodies")
@@ -246,7 +290,7 @@ def _joints(read: _Reader, entries: list[dict]) -> tuple[Joint, ...]:
             raise DescriptionError(f"{read.where}: {role}: body {follow.body!r} already follows "
                                    "another joint; a body follows at most one")
         lead_of[follow.body] = lead.body
-        joints.append(Joint(str(entry.get("name")), lead, follow))
+        joints.append(Joint(name, lead, follow))
     for start in lead_of:
         seen, body = {start}, lead_of[start]
         while body in lead_of:
@@ -258,12 +302,16 @@ def _joints(read: _Reader, entries: list[dict]) -> tuple[Joint, ...]:
     return tuple(joints)
 
 
-def _contact(read: _Reader, entry: dict) -> Contact:
-    role = f"contact {entry['name']}"
-    offset = read.expression(str(entry.get("offset", "0")), f"{role} offset")
+def _contact(read: _Reader, name: str, entry: dict) -> Contact:
+    role = f"contact {name}"
+    where = f"{read.where}: {role}"
+    offset = read.expression(entry.get("offset", "0"), f"{role} offset")
     if "load" in entry:
-        return Contact(entry["name"], offset, None, None, None, read.symbol(entry["load"], role))
-    return Contact(entry["name"], offset, read.point(entry["wheel"], f"{role} wheel"),
+        schema.keys(entry, f"{where} (a moving force)", FORCE_KEYS, ("load",))
+        return Contact(name, offset, None, None, None, read.symbol(entry["load"], role))
+    schema.keys(entry, f"{where} (a tire; or give load for a moving force)", TIRE_KEYS,
+                ("wheel", "k", "c"))
+    return Contact(name, offset, read.point(entry["wheel"], f"{role} wheel"),
                    read.symbol(entry["k"], f"{role} stiffness"),
                    read.symbol(entry["c"], f"{role} damping"), None)
 

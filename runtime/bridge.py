@@ -35,7 +35,6 @@ outer supports are allowed. Overlapping damage zones compound: EI (1 - loss_1)(1
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from itertools import pairwise
@@ -43,8 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
+from formats import files, schema
 from runtime.beam import Beam, Modes, StaticResponse
-from runtime.params import InputError, toml_file
+from runtime.params import InputError
 
 SHIPPED = Path(__file__).resolve().parent / "bridges"
 FIXED = math.inf            # a support stiffness: the DOF is eliminated
@@ -209,16 +209,12 @@ def load(name_or_path: str | Path) -> Bridge:
         if not path.is_file():
             raise InputError(f"unknown bridge {str(name_or_path)!r}; shipped bridges: "
                              f"{', '.join(shipped())} (or give the path of a .toml file)")
-    return from_dict(toml_file(path, "bridge file"), origin=f"bridge file {path}")
+    return from_dict(files.read_toml(path, "bridge file"), origin=f"bridge file {path}")
 
 
 def loads(text: str, origin: str = "bridge description") -> Bridge:
     """A bridge from TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{origin} is malformed TOML: {err}") from None
-    return from_dict(data, origin)
+    return from_dict(files.parse_toml(text, origin), origin)
 
 
 def from_dict(data: dict, origin: str = "bridge description") -> Bridge:
@@ -230,15 +226,16 @@ def from_dict(data: dict, origin: str = "bridge description") -> Bridge:
 
 
 def _parse(data: dict, origin: str) -> Bridge:
-    _keys(data, ("name", "title", "supports", "sections", "damping", "mesh", "damage"), "top level")
-    name = data.get("name")
-    if not isinstance(name, str) or not name.strip():
+    schema.keys(data, "top level",
+                ("name", "title", "supports", "sections", "damping", "mesh", "damage"))
+    if "name" not in data:
         raise InputError("'name' must be a non-empty string")
+    name = schema.name(data["name"], "name")
     title = data.get("title", "")
     if not isinstance(title, str):
         raise InputError("'title' must be a string")
     mesh = _table(data.get("mesh", {}), "[mesh]")
-    _keys(mesh, ("elements",), "[mesh]")
+    schema.keys(mesh, "[mesh]", ("elements",))
     elements = mesh.get("elements", 100)
     if isinstance(elements, bool) or not isinstance(elements, int):
         raise InputError(f"[mesh] elements must be an integer, got {elements!r}")
@@ -263,12 +260,6 @@ def _table(value, where: str) -> dict:
         raise InputError(f"{where} must be a table, got {value!r}")
     return value
 
-
-def _keys(table: dict, allowed: tuple[str, ...], where: str) -> None:
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise InputError(f"{where}: unknown key(s) {', '.join(unknown)}; allowed: "
-                         f"{', '.join(allowed)}")
 
 
 def _number(table: dict, key: str, where: str) -> float:
@@ -295,18 +286,18 @@ def _stiffness(table: dict, key: str, default: str, where: str) -> float:
 
 
 def _support(t: dict, where: str) -> Support:
-    _keys(t, ("x", "vertical", "rotational"), where)
+    schema.keys(t, where, ("x", "vertical", "rotational"))
     return Support(x=_number(t, "x", where), vertical=_stiffness(t, "vertical", "fixed", where),
                    rotational=_stiffness(t, "rotational", "free", where))
 
 
 def _section(t: dict, where: str) -> Section:
-    _keys(t, ("from", "to", "E", "I", "mu"), where)
+    schema.keys(t, where, ("from", "to", "E", "I", "mu"))
     return Section(*(_number(t, k, where) for k in ("from", "to", "E", "I", "mu")))
 
 
 def _damage(t: dict, where: str) -> Damage:
-    _keys(t, ("from", "to", "loss"), where)
+    schema.keys(t, where, ("from", "to", "loss"))
     return Damage(*(_number(t, k, where) for k in ("from", "to", "loss")))
 
 
@@ -314,7 +305,7 @@ def _damping(table) -> Damping:
     if table is None:
         return Damping()
     table = _table(table, "[damping]")
-    _keys(table, DAMPING_FORMS, "[damping]")
+    schema.keys(table, "[damping]", DAMPING_FORMS)
     if len(table) != 1:
         raise InputError(f"[damping] needs exactly one of {', '.join(DAMPING_FORMS)}, got "
                          f"{', '.join(table) or 'none'}")
@@ -322,7 +313,7 @@ def _damping(table) -> Damping:
         kind = next(iter(table))
         return Damping(kind, _number(table, kind, "[damping]"))
     rayleigh = _table(table["rayleigh"], "[damping] rayleigh")
-    _keys(rayleigh, ("ratio", "modes"), "[damping] rayleigh")
+    schema.keys(rayleigh, "[damping] rayleigh", ("ratio", "modes"))
     modes = rayleigh.get("modes")
     if (not isinstance(modes, list) or len(modes) != 2
             or not all(isinstance(m, int) and not isinstance(m, bool) for m in modes)):

@@ -14,15 +14,25 @@ import math
 import sys
 import threading
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from runtime import component_loads, defaults, params, roughness, spectra
+from runtime import (
+    budget,
+    component_loads,
+    defaults,
+    option_checks,
+    outdir,
+    params,
+    roughness,
+    spectra,
+)
 from runtime.chunks import Failure
 from runtime.engine import NonFiniteStateError
+from runtime.files import WriteError
 from runtime.liftoff import ChatterError
 from runtime.manifest import FORCE_KINDS, ManifestError
 from runtime.model import Model
@@ -31,7 +41,7 @@ from runtime.road import BAND, Spectrum, harmonic_profile, spectrum_for, write_p
 
 
 def _common(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--vehicle", default=defaults.VEHICLE,
+    parser.add_argument("--vehicle", default=option_checks.default(defaults.VEHICLE),
                         help="half6, half4, quarter, sprung, force, or a TOML description")
     parser.add_argument("--modes", type=int, default=defaults.MODES,
                         help=f"bridge modes (default {defaults.MODES})")
@@ -51,20 +61,45 @@ def _common(parser: argparse.ArgumentParser) -> None:
                              "transient settles)")
     parser.add_argument("--after", type=float, default=defaults.AFTER,
                         help="seconds to go on after the rear axle leaves the bridge")
-    parser.add_argument("--engine", choices=("c", "python"), default=defaults.ENGINE)
+    parser.add_argument("--engine", choices=("c", "python"),
+                        default=option_checks.default(defaults.ENGINE))
     parser.add_argument("--bridge", metavar="NAME|FILE",
                         help="a bridge description (FE modes): table1, twospan, damaged or a "
                              "TOML file; default the analytic beam of L, E, I, mu, c")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
     _road_options(parser)
+    _budget_options(parser)
+
+
+def _budget_options(parser: argparse.ArgumentParser, route: bool = False) -> None:
+    """The limits on a command's work (runtime.budget), checked before it starts: a route
+    holds no series in memory, but writes them to disk."""
+    limits = budget.LIMITS
+    steps = limits["route_steps" if route else "steps"].default
+    parser.add_argument("--max-steps", metavar="N",
+                        help=f"most RK4 steps of {'the route' if route else 'a run'} "
+                             f"(default {steps:g})")
+    if route:
+        parser.add_argument("--max-disk", metavar="SIZE",
+                            help="most bytes of series files on disk, e.g. 100GB or 50GiB "
+                                 f"(default {budget.size_text(limits['disk'].default)})")
+    else:
+        _memory_option(parser)
+
+
+def _memory_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--max-memory", metavar="SIZE",
+                        help="most bytes of series (and sampled roads) held in memory, e.g. "
+                             f"8GiB or 500MB (default "
+                             f"{budget.size_text(budget.LIMITS['memory'].default)})")
 
 
 def _spectrum_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--band", default=f"{BAND[0]:g}:{BAND[1]:g}",
+    parser.add_argument("--band", default=option_checks.default(f"{BAND[0]:g}:{BAND[1]:g}"),
                         help="LO:HI spatial frequency, cycles/m")
-    parser.add_argument("--waviness", type=float, default=Spectrum.waviness,
-                        help="PSD exponent w")
-    parser.add_argument("--patch", type=float, default=Spectrum.patch,
+    parser.add_argument("--waviness", type=float,
+                        default=option_checks.default(Spectrum.waviness), help="PSD exponent w")
+    parser.add_argument("--patch", type=float, default=option_checks.default(Spectrum.patch),
                         help="tire contact patch length of the moving-average filter, m")
 
 
@@ -73,9 +108,10 @@ def _road_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--road", metavar="CLASS", help="ISO 8608 class A-H")
     parser.add_argument("--road-gd", type=float, help="G_d(n0) instead of a class, m^3")
     parser.add_argument("--road-file", type=Path, help="measured profile, CSV columns x, r (m)")
-    parser.add_argument("--seed", type=int, default=defaults.SEED,
+    parser.add_argument("--seed", type=int, default=option_checks.default(defaults.SEED),
                         help="seed of the road's phases")
-    parser.add_argument("--road-dx", type=float, default=defaults.ROAD_DX,
+    parser.add_argument("--road-dx", type=float,
+                        default=option_checks.default(defaults.ROAD_DX),
                         help="sampling of a generated road, m")
     _spectrum_options(parser)
 
@@ -105,7 +141,8 @@ def parser() -> argparse.ArgumentParser:
     sim.add_argument("--no-plots", action="store_true")
     sw = sub.add_parser("sweep", help="one crossing per speed (or per parameter value)")
     _common(sw)
-    sw.add_argument("--speeds", default=":".join(f"{x:g}" for x in defaults.SWEEP_SPEEDS),
+    sw.add_argument("--speeds", default=option_checks.default(
+                        ":".join(f"{x:g}" for x in defaults.SWEEP_SPEEDS)),
                     help="START:STOP:STEP, m/s (or km/h suffix)")
     sw.add_argument("--speed", help="the one speed of a --vary sweep")
     sw.add_argument("--vary", metavar="NAME=START:STOP:STEP", help="sweep a parameter instead "
@@ -144,6 +181,7 @@ def parser() -> argparse.ArgumentParser:
     rd.add_argument("--seed", type=int, default=defaults.SEED)
     _spectrum_options(rd)
     rd.add_argument("--out", type=Path, required=True, help="CSV file")
+    _memory_option(rd)
     der = sub.add_parser("derive", help="derive a model into the cache")
     der.add_argument("--vehicle", default=defaults.VEHICLE)
     der.add_argument("--modes", type=int, default=defaults.MODES)
@@ -172,6 +210,7 @@ def parser() -> argparse.ArgumentParser:
                     help="metres a piece drives uncounted before its cut (default 1000)")
     rt.add_argument("--jobs", type=int, default=None, help="threads (default: every core)")
     rt.add_argument("--no-plots", action="store_true")
+    _budget_options(rt, route=True)
     return top
 
 
@@ -191,11 +230,25 @@ def parse_range(text: str, what: str, unit=float) -> np.ndarray:
     return params.grid(start, stop, step)
 
 
-def values_for(model: Model, args) -> dict[str, float]:
-    overrides = params.read_toml(args.params) if args.params else {}
-    overrides.update(params.parse_assignment(a) for a in args.set)
+def values_for(model: Model, args, swept: str | None = None) -> dict[str, float]:
+    """Checked parameter values: the defaults, --params, --set, --no-convective, and the speed
+    v (m/s) given once, by --speed, --set v=... or v in --params (else the default). `swept`:
+    the option that gives a sweep its speeds instead, beside which none of those is taken."""
+    from_file = params.read_toml(args.params) if args.params else {}
+    assigned = dict(params.parse_assignment(a) for a in args.set)
+    overrides = {**from_file, **assigned}
     if args.no_convective:
         overrides["convective"] = 0.0
+    speeds = [where for where, given in (("--speed", args.speed is not None),
+                                         ("--set v", "v" in assigned),
+                                         (f"v in {args.params}", "v" in from_file)) if given]
+    if speeds and swept:
+        raise params.InputError(f"{speeds[0]} with {swept}: the sweep takes its speeds from "
+                                f"{swept}")
+    if len(speeds) > 1:
+        raise params.InputError(f"{' and '.join(speeds)}: give the speed once: --speed or "
+                                "--set v")
+    overrides.setdefault("v", speed_of(args))
     return params.resolve(model, overrides)
 
 
@@ -263,21 +316,16 @@ def cmd_simulate(args) -> int:
     from runtime import bridge_effects
     from runtime.simulation import run
 
+    option_checks.refuse_ignored(args)
     if args.del_m is not None:  # refused before anything runs or is written
         component_loads.parse_slopes(args.del_m)
     if args.spectrum is not None:
         spectra.check_window(args.spectrum)
 
     if args.scenario is not None:
-        if args.at is not None:
-            raise params.InputError("--at is for one vehicle; it does not apply to --scenario")
-        if args.lift_off:
-            raise params.InputError("--lift-off is for one vehicle; it does not apply to "
-                                    "--scenario")
         return cmd_scenario(args)
     model = model_for(args.vehicle, args.modes)
     values = values_for(model, args)
-    values = params.resolve(model, {**values, "v": speed_of(args)})
     bridge = bridge_of(args)
     at = parse_sections(args.at)
     bridge_effects.check_sections(values, bridge, at)
@@ -370,10 +418,12 @@ def cmd_scenario(args) -> int:
     from runtime import report, traffic
     from runtime.bridge import load as load_bridge
 
-    if args.set or args.params or args.bridge:
-        raise params.InputError("with --scenario, set parameters per vehicle (set = {...}) and "
-                                "the bridge (bridge = ...) in the scenario file")
     scenario = traffic.read_scenario(args.scenario, args.modes, args.duration)
+    for name in ("del_m", "spectrum"):  # refused before the run
+        if len(scenario.vehicles) > 1 and getattr(args, name) is not None:
+            raise params.InputError(f"--{name.replace('_', '-')} is for one vehicle; it does "
+                                    f"not apply to a scenario of {len(scenario.vehicles)} "
+                                    "vehicles")
     options = {"modes": args.modes, "dt": args.dt, "after": args.after,
                "convective": not args.no_convective}
     planned = traffic.plan(scenario, **options)
@@ -386,9 +436,6 @@ def cmd_scenario(args) -> int:
         planned = traffic.plan(scenario, road=road, **options)
         extra["road"] = {**choice.metadata(), "seed": seed}
     done = traffic.run(planned, args.engine)
-    if len(scenario.vehicles) > 1 and args.del_m is not None:
-        raise params.InputError("--del-m is for one vehicle; it does not apply to a scenario of "
-                                f"{len(scenario.vehicles)} vehicles")
     if len(scenario.vehicles) == 1:
         bridge = None if scenario.bridge is None else load_bridge(scenario.bridge)
         return write_crossing(args, traffic.as_result(done), bridge, None, extra)
@@ -496,27 +543,28 @@ def cmd_scenario_sweep(args) -> int:
 def cmd_sweep(args) -> int:
     from runtime import report, ride
     from runtime.bridge_effects import daf_sweep
-    from runtime.files import write_atomic
+    from runtime.files import write_atomic_stream
     from runtime.sweep import run_cases
 
+    option_checks.refuse_ignored(args)
     execution = execution_of(args)
     if args.scenario is not None:
-        if args.lift_off:
-            raise params.InputError("--lift-off is for one vehicle; it does not apply to "
-                                    "--scenario")
         return cmd_scenario_sweep(args)
     model = model_for(args.vehicle, args.modes)
-    base = values_for(model, args)
+    if args.comfort:
+        option_checks.refuse_idle_comfort(model, args.dt)
     if args.vary:
         name, sep, spec = args.vary.partition("=")
         if not sep:
             raise params.InputError(f"--vary {args.vary!r}: expected NAME=START:STOP:STEP")
+        params.refuse_set_by_the_run(name, f"--vary {args.vary!r}")
+        base = values_for(model, args, swept="--vary v" if name == "v" else None)
         params.resolve(model, {name: base.get(name, math.nan)})
         grid = parse_range(spec, f"--vary {name}")
-        speed = speed_of(args)
-        cases = [params.resolve(model, {**base, "v": speed, name: float(x)}) for x in grid]
+        cases = [params.resolve(model, {**base, name: float(x)}) for x in grid]
         varied, unit = name, next(p.unit for p in params.known(model) if p.name == name)
     else:
+        base = values_for(model, args, swept="--speeds")
         grid = parse_range(args.speeds, "--speeds", params.parse_speed)
         cases = [params.resolve(model, {**base, "v": float(v)}) for v in grid]
         varied, unit = "v", "m/s"
@@ -524,11 +572,6 @@ def cmd_sweep(args) -> int:
         raise params.InputError(f"--jobs must be at least 1, got {args.jobs}")
     choice = choice_from_args(args)
     if choice is not None and args.seeds:
-        if args.daf:
-            raise params.InputError("--daf needs one road per run; it does not apply to --seeds")
-        if args.lift_off:
-            raise params.InputError("--lift-off does not apply to --seeds; sweep one road "
-                                    "(--road with --seed) at a time")
         roughness.warn_time_step(choice, [c["v"] for c in cases], args.dt)
         approach = approach_for(args, choice)
         return monte_carlo(args, model, cases, choice, approach, varied, unit, execution)
@@ -561,7 +604,8 @@ def cmd_sweep(args) -> int:
               "(lift-off: columns lift_offs, flight_time)")
     if args.keep_series:
         for i, result in enumerate(results):
-            write_atomic(args.out / "series" / f"run_{i:04d}.csv", report.timeseries(result))
+            write_atomic_stream(args.out / "series" / f"run_{i:04d}.csv",
+                                report.timeseries_blocks(result))
     comfort = ride.columns(results[0])
     if not args.no_plots:
         plotting().sweep_figure(rows, model.manifest.outputs_of(*FORCE_KINDS), varied, unit,
@@ -587,21 +631,10 @@ def cmd_sweep(args) -> int:
 
 
 def execution_of(args):
-    """Where `vbi sweep` runs (runtime.chunks.Execution): threads, a cluster, a store."""
+    """Where `vbi sweep` runs (runtime.chunks.Execution): threads, a cluster, a store. The
+    options that do not go together are refused before (runtime.option_checks)."""
     from runtime.chunks import Execution
 
-    if args.store is not None and args.resume is not None:
-        raise params.InputError("give --store DIR (start a run store, or go on with it) or "
-                                "--resume DIR (go on with one), not both")
-    elsewhere = args.cluster is not None or args.scheduler is not None
-    if elsewhere and args.jobs is not None:
-        raise params.InputError("--jobs sets this machine's threads; on a cluster each worker "
-                                "runs one chunk at a time (--cluster local:N sets N)")
-    if (elsewhere or args.store or args.resume) and (args.daf or args.keep_series
-                                                      or args.scenario):
-        raise params.InputError("--daf, --keep-series and --scenario run on this machine's "
-                                "threads; they do not apply to --cluster, --scheduler, "
-                                "--store or --resume")
     return Execution(cluster=args.cluster, scheduler=args.scheduler,
                      store=args.resume or args.store, resume=args.resume is not None,
                      fail_fast=args.fail_fast)
@@ -652,8 +685,6 @@ def resonance_of(model: Model, result) -> dict | None:
 def monte_carlo(args, model: Model, cases: list[dict], choice, approach: float, varied: str,
                 unit: str, execution) -> int:
     """`vbi sweep --seeds`: every case on every seed's road; statistics per case."""
-    if args.road_file is not None:
-        raise params.InputError("--seeds needs a generated road (--road or --road-gd)")
     with progress_bar(len(cases) * len(choice.seeds), "monte carlo") as progress:
         pairs, seconds = roughness.monte_carlo(
             model, cases, choice, dt=args.dt, approach=approach, after=args.after,
@@ -733,8 +764,6 @@ def choice_from_args(args) -> roughness.RoadChoice | None:
     if len(given) > 1:
         raise params.InputError("choose one of --road, --road-gd and --road-file")
     if not given:
-        if getattr(args, "seeds", None):
-            raise params.InputError("--seeds needs a rough road: --road CLASS or --road-gd G_D")
         return None
     if args.road_file is not None:
         return roughness.choice_from_file(args.road_file, patch=args.patch)
@@ -755,6 +784,7 @@ def approach_for(args, choice: roughness.RoadChoice | None) -> float:
 
 def cmd_road(args) -> int:
     """`vbi road`: write a generated profile as CSV (x, r in metres)."""
+    option_checks.refuse_ignored(args)
     if (args.road_class is None) == (args.gd is None):
         raise params.InputError("give --class (A-H) or --gd (G_d(n0), m^3)")
     if not (args.length > 0 and args.dx > 0):
@@ -793,6 +823,7 @@ def cmd_route(args) -> int:
     """`vbi route FILE.toml`: runtime.route_report."""
     from runtime import route_report
 
+    option_checks.refuse_ignored(args)
     return route_report.command(args, progress_bar)
 
 
@@ -802,21 +833,37 @@ COMMANDS = {"simulate": cmd_simulate, "sweep": cmd_sweep, "derive": cmd_derive,
 
 
 
+def output_of(args):
+    """The output folder the command owns (runtime.outdir), checked before it runs."""
+    if args.command == "road":
+        outdir.check_file(args.out)
+    elif args.command in ("simulate", "sweep", "route"):
+        stores = [getattr(args, name, None) for name in ("store", "resume")]
+        return outdir.prepare(args.out, keep=[s for s in stores if s is not None])
+    return nullcontext()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
+        limits = budget.from_args(args)   # refused before the output folder is touched
+        with budget.applied(**limits), outdir.terminate_as_interrupt(), output_of(args):
+            return COMMANDS[args.command](args)
     except (params.InputError, ManifestError) as err:
         print(f"vbi: error: {err}", file=sys.stderr)
         return 2
     except (NonFiniteStateError, ChatterError) as err:
         print(f"vbi: the run diverged: {err}; nothing written", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
+    except WriteError as err:
+        print(f"vbi: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as err:
         store = getattr(args, "store", None) or getattr(args, "resume", None)
         kept = f"; the finished chunks are in {store}: go on with --resume {store}" if store else ""
-        print(f"vbi: interrupted{kept}", file=sys.stderr)
-        return 130
+        terminated = isinstance(err, outdir.Terminated)
+        print(f"vbi: {'terminated' if terminated else 'interrupted'}{kept}", file=sys.stderr)
+        return 143 if terminated else 130
 
 
 if __name__ == "__main__":

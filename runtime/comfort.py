@@ -228,11 +228,12 @@ def crest_factor(aw: np.ndarray, dt: float) -> float:
 def _basic_method_applies(a_w: float, mtvv: float, dose: float, crest: float,
                           T: float) -> bool:
     """ISO 2631-1 6.2.1 (crest factor) and 6.3.3 (the ratios that call for the running
-    r.m.s. or the fourth power method)."""
+    r.m.s. or the fourth power method). A plain bool even for NumPy inputs (a peak read from
+    an array is a NumPy float, and its comparison a NumPy bool), so a summary can hold it."""
     if a_w == 0:
         return True
-    return (crest <= CREST_LIMIT and mtvv / a_w <= MTVV_RATIO_LIMIT
-            and dose / (a_w * T**0.25) <= VDV_RATIO_LIMIT)
+    return bool(crest <= CREST_LIMIT and mtvv / a_w <= MTVV_RATIO_LIMIT
+                and dose / (a_w * T**0.25) <= VDV_RATIO_LIMIT)
 
 
 def comfort_bands(a_w: float) -> list[str]:

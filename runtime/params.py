@@ -6,19 +6,15 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 
+from formats import files
+from formats.errors import InputError
 from runtime.manifest import Parameter
 from runtime.model import Model
-
-
-class InputError(ValueError):
-    """Bad input from a user: the message names the item and what is allowed."""
-
 
 # What each parameter allows, as the manifest states it.
 RULES = {
@@ -52,12 +48,23 @@ def grid(start: float, stop: float, step: float) -> np.ndarray:
     return np.arange(start, stop + step * 1e-9, step)
 
 
+# Parameters a run sets itself, and what to give instead: a value for one would be ignored.
+SET_BY_THE_RUN = {"x0": "the run sets it from the approach: give --approach METRES"}
+
+
+def refuse_set_by_the_run(name: str, where: str) -> None:
+    """Refuse a value for a parameter the run sets itself; `where` names the input."""
+    if name in SET_BY_THE_RUN:
+        raise InputError(f"{where}: {name} cannot be set, {SET_BY_THE_RUN[name]}")
+
+
 def parse_assignment(text: str) -> tuple[str, float]:
-    """`NAME=VALUE` -> (name, value)."""
+    """`NAME=VALUE` -> (name, value); `v` may carry a unit (`40km/h`)."""
     name, sep, value = text.partition("=")
     if not sep or not name.strip():
         raise InputError(f"--set {text!r}: expected NAME=VALUE, e.g. m_s=1800")
     name = name.strip()
+    refuse_set_by_the_run(name, f"--set {text!r}")
     if name == "v":
         return name, parse_speed(value)
     try:
@@ -66,22 +73,12 @@ def parse_assignment(text: str) -> tuple[str, float]:
         raise InputError(f"--set {text!r}: value {value!r} is not a number") from None
 
 
-def toml_file(path: Path | str, what: str) -> dict:
-    """The tables of a TOML file; a missing or malformed one is refused as bad input."""
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except FileNotFoundError:
-        raise InputError(f"{what} {path} does not exist") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{what} {path} is malformed TOML: {err}") from None
-
-
 def read_toml(path: Path | str) -> dict[str, float]:
     """A flat TOML table `name = value` of parameter values."""
-    data = toml_file(path, "parameter file")
+    data = files.read_toml(path, "parameter file")
     out = {}
     for name, value in data.items():
+        refuse_set_by_the_run(name, f"parameter file {path}")
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise InputError(f"parameter file {path}: {name} must be a number, "
                              f"got {value!r}")

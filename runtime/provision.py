@@ -8,6 +8,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from formats import schema
 from runtime.manifest import ManifestError
 from runtime.model import Model, cache_root, committed, load_model, model_name
 from runtime.params import InputError
@@ -17,6 +18,9 @@ def model_for(vehicle: str, modes: int, announce=None) -> Model:
     """The model of `vehicle` (a shipped name or a TOML path) in `modes` modes."""
     if isinstance(modes, bool) or not isinstance(modes, int) or modes < 1:
         raise InputError(f"modes must be a whole number of at least 1, got {modes!r}")
+    if not vehicle.endswith(".toml") and not schema.NAME.fullmatch(vehicle):
+        raise InputError(f"vehicle {vehicle!r} is neither a name ({schema.NAME_RULE}) nor a "
+                         ".toml file; `vbi vehicles` lists the names")
     folder = committed(vehicle, modes) if not vehicle.endswith(".toml") else None
     if folder is not None:
         return load_model(folder)

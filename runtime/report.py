@@ -5,6 +5,9 @@ output (runtime.manifest), in the manifest's order.
 
 from __future__ import annotations
 
+import csv
+import io
+from collections.abc import Iterator
 from importlib.metadata import version
 from pathlib import Path
 
@@ -12,7 +15,7 @@ import numpy as np
 
 from runtime import bridge_effects, ride
 from runtime.engine import modal_names, prefixed
-from runtime.files import csv_text, json_text, rows_csv, write_atomic
+from runtime.files import csv_text, json_text, rows_csv, write_atomic, write_atomic_stream
 from runtime.manifest import ACCELERATIONS, FORCE_KINDS, Output
 from runtime.simulation import Result, constants
 from runtime.traffic import TrafficResult
@@ -22,6 +25,11 @@ from runtime.traffic import TrafficResult
 ROW_STATISTICS = {"contact_force": ("max", "min"), "suspension_force": ("max", "min"),
                   "seat_force": ("max", "min"), "displacement": ("min", "max"),
                   "acceleration": ("absmax",), "deflection": ("min",)}
+# A long series goes to its CSV file in blocks of rows, so that neither its table nor its text
+# is ever held whole: about BLOCK_VALUES values a block (half a MB of numbers, about a MB of
+# text), and at least MIN_BLOCK_ROWS rows however many columns (slicing each is per block).
+BLOCK_VALUES = 1 << 16
+MIN_BLOCK_ROWS = 16
 
 
 def peaked(result: Result) -> list[Output]:
@@ -43,18 +51,38 @@ def timeseries_columns(result: Result) -> list[str]:
             *result.names_of("flag")]
 
 
-def timeseries(result: Result, added: dict[str, np.ndarray] | None = None) -> str:
-    """The run's columns (timeseries_columns), then any `added` ones (name -> series)."""
+def csv_blocks(columns: list[str], data: list[np.ndarray], whole: list[bool]) -> Iterator[bytes]:
+    """Equally long series `data` under `columns` as CSV, the header first, then blocks of
+    about BLOCK_VALUES values (at least MIN_BLOCK_ROWS rows): each value by `repr`, so every
+    digit is kept, or as an integer where `whole` says (the on-bridge flags). The bytes
+    csv_text would make of the whole table, never more than a block of it at once."""
+    yield csv_text(columns, []).encode()
+    step = max(MIN_BLOCK_ROWS, BLOCK_VALUES // len(columns))
+    for start in range(0, len(data[0]), step):
+        block = np.column_stack([d[start:start + step] for d in data]).tolist()
+        buffer = io.StringIO()
+        csv.writer(buffer, lineterminator="\n").writerows(
+            [int(v) if flag else repr(v) for flag, v in zip(whole, row, strict=True)]
+            for row in block)
+        yield buffer.getvalue().encode()
+
+
+def timeseries_blocks(result: Result,
+                      added: dict[str, np.ndarray] | None = None) -> Iterator[bytes]:
+    """The run's columns (timeseries_columns), then any `added` ones (name -> series), as
+    CSV blocks (csv_blocks)."""
     own = timeseries_columns(result)
     columns = [*own, *(added or {})]
     data = [result.t, result.series(f"xi_{front_contact(result)}")]
     data += [result.series(name) for name in own[2:]]
-    table = np.column_stack([*data, *(added or {}).values()])
     flags = set(result.names_of("flag"))
-    whole = [name in flags for name in columns]
-    rows = ([int(v) if flag else repr(float(v)) for flag, v in zip(whole, row, strict=True)]
-            for row in table)
-    return csv_text(columns, rows)
+    return csv_blocks(columns, [*data, *(added or {}).values()],
+                      [name in flags for name in columns])
+
+
+def timeseries(result: Result, added: dict[str, np.ndarray] | None = None) -> str:
+    """timeseries_blocks as one text, for a run small enough to hold it."""
+    return b"".join(timeseries_blocks(result, added)).decode()
 
 
 def metadata(result: Result) -> dict:
@@ -133,8 +161,9 @@ def write_simulation(result: Result, out: Path, extra: dict | None = None,
         data.update(bridge_effects.summary(analysis))
         data["metadata"] = metadata
         added = bridge_effects.columns(analysis)
-    write_atomic(out / "timeseries.csv", timeseries(result, added))
-    write_atomic(out / "summary.json", json_text(data))
+    text = json_text(data)  # before any file: a summary that cannot be made leaves none
+    write_atomic_stream(out / "timeseries.csv", timeseries_blocks(result, added))
+    write_atomic(out / "summary.json", text)
 
 
 def write_sweep(results: list[Result], varied: str, seconds: float, out: Path,
@@ -222,13 +251,17 @@ def traffic_columns(done: TrafficResult) -> list[str]:
     return columns + list(case.bridge.outputs)
 
 
-def write_traffic(done: TrafficResult, out: Path, extra: dict | None = None) -> None:
+def traffic_blocks(done: TrafficResult) -> Iterator[bytes]:
+    """The traffic run's columns (traffic_columns) as CSV blocks (csv_blocks), the vehicles'
+    on-bridge flags as integers."""
     columns = traffic_columns(done)
-    table = np.column_stack([done.t, *(done.series(c) for c in columns[1:])])
     flags = [c.rsplit(".", 1)[-1].startswith("on_") for c in columns]
-    rows = ([int(v) if flag else repr(float(v)) for flag, v in zip(flags, row, strict=True)]
-            for row in table)
-    write_atomic(out / "timeseries.csv", csv_text(columns, rows))
+    return csv_blocks(columns, [done.t, *(done.series(c) for c in columns[1:])], flags)
+
+
+def write_traffic(done: TrafficResult, out: Path, extra: dict | None = None) -> None:
     data = traffic_summary(done)
     data["metadata"].update(extra or {})
-    write_atomic(out / "summary.json", json_text(data))
+    text = json_text(data)  # before any file: a summary that cannot be made leaves none
+    write_atomic_stream(out / "timeseries.csv", traffic_blocks(done))
+    write_atomic(out / "summary.json", text)

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from formats import files
+from runtime import budget
 from runtime.params import InputError
 
 N0 = 0.1                    # cycles/m, ISO 8608 reference spatial frequency
@@ -186,6 +188,7 @@ def sample_many(profiles: list[Profile], x_start: float, x_end: float,
         raise InputError(f"road window {x_start}..{x_end} m with dx {dx} m is empty")
     if any(p.spectrum != profiles[0].spectrum for p in profiles):
         raise ValueError("sample_many needs realisations of one spectrum")
+    check_samples((x_end - x_start) / dx, 2 * len(profiles), dx)
     count = math.ceil((x_end - x_start) / dx - 1e-9) + 1
     phases = np.column_stack([p.phase for p in profiles])
     height, slope = _even_grid(profiles[0].n, profiles[0].amplitude, phases,
@@ -220,23 +223,34 @@ def write_profile(path: Path, road: SampledRoad) -> None:
 
 
 def read_profile(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Columns `x, r` (m) of a CSV file with a header; x strictly increasing."""
+    """Columns `x, r` (m) of a CSV file with a header; x strictly increasing. The file is read
+    as formats.files reads any input: a regular UTF-8 file within the CSV size limit."""
+    lines = files.read_text(path, "road file", "csv").splitlines()
+    reader = csv.reader(lines)
     try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            fields = [name.strip() for name in reader.fieldnames or []]
-            rows = [{k.strip(): v for k, v in row.items() if k} for row in reader]
-    except FileNotFoundError:
-        raise InputError(f"road file {path} does not exist") from None
+        fields = [name.strip() for name in next(reader, [])]
+    except csv.Error as err:
+        raise InputError(f"road file {path}: not a CSV table ({err})") from None
     if "x" not in fields or "r" not in fields:
-        raise InputError(f"road file {path}: needs columns x and r (m), got {fields}")
+        raise InputError(f"road file {path}: needs columns x and r (m), got {fields[:10]}")
+    ix, ir = fields.index("x"), fields.index("r")
     try:
-        data = np.array([[float(row["x"]), float(row["r"])] for row in rows]).reshape(-1, 2)
-    except (ValueError, TypeError):
-        raise InputError(f"road file {path}: every x and r must be a number (m)") from None
+        data = np.array([(float(row[ix]), float(row[ir])) for row in reader if row],
+                        dtype=float).reshape(-1, 2)
+    except (ValueError, IndexError, csv.Error):
+        raise InputError(f"road file {path}: every row needs numbers (m) in columns x and r, "
+                         f"line {reader.line_num}") from None
     if len(data) < 4 or not np.isfinite(data).all() or not (np.diff(data[:, 0]) > 0).all():
         raise InputError(f"road file {path}: need >= 4 finite rows with x strictly increasing")
     return data[:, 0], data[:, 1]
+
+
+def check_samples(count: float, columns: int, dx: float) -> None:
+    """Refuse a sampled road (heights and slopes, `columns` in all) beyond the memory limit."""
+    budget.refuse_beyond("memory", budget.series_bytes(count, columns),
+                         "the sampled road", f"{count:.4g} samples every {dx:g} m x {columns} "
+                         f"columns x {budget.VALUE_BYTES} B", "use a larger road spacing "
+                         "(--road-dx, --dx) or a shorter road")
 
 
 def measured_road(x: np.ndarray, r: np.ndarray, dx: float | None = None,
@@ -248,6 +262,7 @@ def measured_road(x: np.ndarray, r: np.ndarray, dx: float | None = None,
 
     spacing = np.diff(x)
     dx = float(dx or np.median(spacing))
+    check_samples((x[-1] - x[0]) / dx, 2, dx)
     spline = CubicSpline(x, r)
     count = math.floor((x[-1] - x[0]) / dx + 1e-6) + 1
     grid = x[0] + dx * np.arange(count)

@@ -36,11 +36,12 @@ from functools import cached_property
 from itertools import pairwise
 from pathlib import Path
 
+from formats import files, schema
 from runtime import defaults, modal, motion
 from runtime.bridge import load as load_bridge
 from runtime.modal import BridgeModes
 from runtime.model import Model
-from runtime.params import InputError, parse_speed, resolve, toml_file
+from runtime.params import InputError, parse_speed, resolve
 from runtime.provision import model_for
 from runtime.road import spectrum_for
 from runtime.roughness import choice_from_file
@@ -124,17 +125,12 @@ class Route:
 def read(path: str | Path) -> Route:
     """A checked route from a TOML file; InputError names the file, the section and the field."""
     path = Path(path)
-    data = toml_file(path, "route file")
+    data = files.read_toml(path, "route file")
     try:
         return _route(data, path)
     except InputError as err:
         raise InputError(f"route file {path}: {err}") from None
 
-
-def _keys(table: dict, allowed: tuple[str, ...], where: str) -> None:
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise InputError(f"{where}unknown key {unknown[0]!r}; allowed: {', '.join(allowed)}")
 
 
 def _number(value, name: str, low: float = 0.0, strict: bool = True) -> float:
@@ -148,7 +144,7 @@ def _number(value, name: str, low: float = 0.0, strict: bool = True) -> float:
 
 
 def _route(data: dict, path: Path) -> Route:
-    _keys(data, TOP_KEYS, "top level: ")
+    schema.keys(data, "top level", TOP_KEYS)
     folder = path.parent
     name = data.get("vehicle", defaults.VEHICLE)
     if not isinstance(name, str) or not name:
@@ -195,7 +191,7 @@ def _section(number: int, table, start: float, folder: Path, modes: int,
              transition: float) -> Section:
     if not isinstance(table, dict):
         raise InputError("must be a table")
-    _keys(table, SECTION_KEYS, "")
+    schema.keys(table, "[[sections]] table", SECTION_KEYS)
     if "length" not in table:
         raise InputError("length (m) is missing")
     length = _number(table["length"], "length (m)")

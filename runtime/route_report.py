@@ -162,14 +162,17 @@ def command(args, progress_bar) -> int:
 
     _checked(args)
     drive = route_run.plan(route.read(args.file))
+    route_run.check_series_files(drive, args.series_every)
     _warn_time_step(drive)
     jobs = args.jobs or default_jobs()
     pieces = args.pieces or route_run.default_pieces(drive, jobs)
     count = len(route_run.piece_plan(drive, pieces, args.overlap))
     args.out.mkdir(parents=True, exist_ok=True)
     forces = list(drive.forces)
-    parts = [route_series.SeriesPart(args.out, forces) for _ in range(count)]
-    try:
+    parts = []
+    try:   # the parts are temporary files: removed however this ends (SIGTERM: runtime.outdir)
+        for _ in range(count):
+            parts.append(route_series.SeriesPart(args.out, forces))
         with progress_bar(round(drive.route.length), "route", unit="m") as advance:
             done = route_run.drive_route(drive, pieces=pieces, overlap=args.overlap, jobs=jobs,
                                          series=parts, every=args.series_every,

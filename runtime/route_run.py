@@ -20,6 +20,7 @@ it counts from there differs from one serial drive by what is left of that start
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -27,7 +28,7 @@ from itertools import pairwise
 
 import numpy as np
 
-from runtime import fatigue, modal, native, ride
+from runtime import budget, fatigue, modal, native, ride
 from runtime.engine import Case, NonFiniteStateError, VehicleRun
 from runtime.manifest import FORCE_KINDS
 from runtime.motion import Motion, shifted, to_array
@@ -44,13 +45,7 @@ from runtime.route_tally import (
     Tally,
     joined,
 )
-from runtime.simulation import (
-    RK4_LIMIT,
-    constants,
-    highest_frequency,
-    state_jacobian,
-    static_start,
-)
+from runtime.simulation import check_dt, constants, static_start
 
 CHUNK_STEPS = 20_000         # RK4 steps per native call
 MARGIN = 1.0                 # m of road beyond the wheels in a chunk's window
@@ -142,6 +137,7 @@ def plan(route: Route, slopes: tuple[float, ...] = fatigue.SLOPES) -> Drive:
     reference = shifted(front_motion, -float(offsets.max()))
     table = to_array(reference)
     t_end = front_motion.times_at(route.length)[-1]
+    budget.check_steps(t_end, dt, f"route file {route.path}: the drive", "route_steps")
     n_steps = max(1, round(t_end / dt))
     forces = tuple(model.manifest.names_of(*FORCE_KINDS))
     statics = {o.name: consts[o.static] if o.static else 1.0
@@ -170,22 +166,31 @@ def plan(route: Route, slopes: tuple[float, ...] = fatigue.SLOPES) -> Drive:
     return drive
 
 
+def check_series_files(drive: Drive, every: int) -> None:
+    """Refuse series files (runtime.route_series) beyond the disk limit: a row of t, x, the
+    section and the forces every `every`-th step, as CSV and as Parquet, on disk twice while
+    the pieces' parts are joined."""
+    rows, columns = drive.n_steps // every + 1, 3 + len(drive.forces)
+    budget.refuse_beyond("disk", 2 * budget.file_bytes(rows, columns),
+                         f"route file {drive.route.path}: series.csv and series.parquet",
+                         f"about {rows:.4g} rows x {columns} columns, "
+                         f"{'every step' if every == 1 else f'one step in {every}'}, "
+                         "twice while the parts are joined",
+                         "keep fewer rows with --series-every N")
+
+
 def check_stability(drive: Drive) -> None:
-    """Refuse a dt that RK4 cannot integrate stably, the vehicle on each bridge."""
+    """Refuse a dt that RK4 cannot integrate stably (runtime.simulation.check_dt): the
+    vehicle on its own, and over each bridge's zone on its own motion there, in the
+    bridge's frame."""
     model, dt = drive.route.model, drive.dt
-    for bridge in [None, *(z.bridge for z in drive.zones)]:
-        modes = drive.idle if bridge is None else bridge.modes
-        middle = 0.5 * (modes.x_left + modes.x_right)
-        at = VehicleRun(model, drive.p, np.array([[0.0, middle, 1.0, 0.0]]),
-                        np.zeros(len(model.state)))
-        omega = highest_frequency(state_jacobian(at, modes, 0.0))
-        if bridge is not None:
-            omega = max(omega, float(modes.omega.max()))
-        if dt * omega > RK4_LIMIT:
-            where = "on its own" if bridge is None else f"on bridge {bridge.name}"
-            raise InputError(f"dt = {dt:g} s is beyond RK4's stability limit for "
-                             f"{model.name} {where}: dt * omega = {dt * omega:.3g} > "
-                             f"{RK4_LIMIT}; use dt <= {RK4_LIMIT / omega:.3g} s")
+    rest = np.zeros(len(model.state))
+    alone = VehicleRun(model, drive.p, np.array([[0.0, 0.0, 0.0, 0.0]]), rest)
+    check_dt(alone, drive.idle, 0.0, dt, f"{model.name} on its own")
+    for z in drive.zones:
+        segments, _ = _segments(drive, z.lo * dt, z.hi * dt, z.bridge.origin)
+        check_dt(VehicleRun(model, drive.p, segments, rest), z.bridge.modes,
+                 (z.hi - z.lo) * dt, dt, f"{model.name} on bridge {z.bridge.name}")
 
 
 def cuts(drive: Drive, k_from: int, k_to: int, extra: tuple[int, ...] = ()) -> list[int]:
@@ -256,10 +261,16 @@ class Piece:
     held: list[int] = field(default_factory=list)   # bytes of series rows held, each chunk
 
 
+class StoppedError(Exception):
+    """A piece stopped between chunks: another piece failed or the drive was interrupted."""
+
+
 def run_piece(drive: Drive, k_warm: int, k_begin: int, k_end: int,
               series: SeriesPart | None = None, every: int = 1,
-              progress: Callable[[float], None] | None = None) -> Piece:
-    """Steps k_warm..k_end, counting from k_begin; the route's last step counts too."""
+              progress: Callable[[float], None] | None = None,
+              stop: threading.Event | None = None) -> Piece:
+    """Steps k_warm..k_end, counting from k_begin; the route's last step counts too. Stopped
+    at the next chunk (a fraction of a second) once `stop` is set."""
     model, dt = drive.route.model, drive.dt
     outputs = list(model.outputs)
     force_at = [outputs.index(name) for name in drive.forces]
@@ -270,6 +281,8 @@ def run_piece(drive: Drive, k_warm: int, k_begin: int, k_end: int,
     bridge_at, n_modes = len(model.state), model.modes
     bounds = cuts(drive, k_warm, k_end, (k_begin,))
     for k0, k1 in pairwise(bounds):
+        if stop is not None and stop.is_set():
+            raise StoppedError
         zone = drive.zone_of(k0, k1)
         if state is not None and zone is not zone_before:
             state[bridge_at:bridge_at + 2 * n_modes] = 0.0   # a bridge at rest
@@ -377,19 +390,27 @@ class Done:
 def drive_route(drive: Drive, *, pieces: int = 1, overlap: float = OVERLAP, jobs: int = 1,
                 series: list[SeriesPart] | None = None, every: int = 1,
                 progress: Callable[[float], None] | None = None) -> Done:
-    """Drive the route in pieces on `jobs` threads; `series` one part per piece (or None)."""
+    """Drive the route in pieces on `jobs` threads; `series` one part per piece (or None).
+    If the drive is interrupted (KeyboardInterrupt in this thread) or a piece fails, the
+    other pieces stop at their next chunk, and the exception goes on once they have."""
     planned = piece_plan(drive, pieces, overlap)
     if series is not None and len(series) < len(planned):
         raise ValueError(f"{len(series)} series parts for {len(planned)} pieces")
     native.engine_library()                    # compiled once, before the threads start
     native.library(drive.route.model.folder.resolve())
 
+    stop = threading.Event()
+
     def one(i: int) -> Piece:
         return run_piece(drive, *planned[i], None if series is None else series[i], every,
-                         progress)
+                         progress, stop)
 
-    with ThreadPoolExecutor(max(1, min(jobs, len(planned)))) as pool:
+    pool = ThreadPoolExecutor(max(1, min(jobs, len(planned))))
+    try:
         done = list(pool.map(one, range(len(planned))))
+    finally:   # the threads must not write after the caller has removed the series parts
+        stop.set()
+        pool.shutdown(wait=True, cancel_futures=True)
     sections = []
     for s in range(len(drive.route.sections)):
         parts = [p.tallies[s] for p in done if s in p.tallies]

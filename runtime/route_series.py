@@ -7,14 +7,17 @@ Each piece of a drive appends to part files of its own (Parquet in row groups of
 ROWS_PER_GROUP rows, CSV in blocks, both by pyarrow), which are joined in order at the end
 a row group or a block at a time: nothing holds the whole series. The files appear under
 their names only when complete (written under temporary names, then renamed), with the
-permissions an ordinary `open` gives.
+permissions an ordinary `open` gives. Part files are temporary files (runtime.files.TEMPORARY):
+they are removed when the drive ends, however it ends, and by the next run into the folder if
+the process was killed. A failed write is a runtime.files.WriteError naming `series.csv` or
+`series.parquet`.
 """
 
 from __future__ import annotations
 
 import os
-import secrets
 import shutil
+from contextlib import suppress
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +25,7 @@ import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
-from runtime.files import CREATE, MODE
+from runtime.files import announce, open_partial, writing
 
 ROWS_PER_GROUP = 65_536
 COPY_BLOCK = 1 << 20         # bytes
@@ -35,8 +38,8 @@ def schema(forces: list[str]) -> pa.Schema:
 
 def _private(path: Path) -> Path:
     """A new empty file beside `path` under a temporary name, mode 0666 less the umask."""
-    partial = path.with_name(f".{path.name}.{secrets.token_hex(8)}")
-    os.close(os.open(partial, CREATE, MODE))
+    partial, fd = open_partial(path)
+    os.close(fd)
     return partial
 
 
@@ -45,11 +48,19 @@ class SeriesPart:
 
     def __init__(self, folder: Path, forces: list[str]):
         self.schema = schema(forces)
-        self.csv = _private(folder / "series.csv")
-        self.parquet = _private(folder / "series.parquet")
-        self._csv = pa_csv.CSVWriter(str(self.csv), self.schema,
-                                     write_options=pa_csv.WriteOptions(include_header=False))
-        self._parquet = pq.ParquetWriter(str(self.parquet), self.schema)
+        self.folder = folder
+        self.csv = self.parquet = self._csv = self._parquet = None
+        try:
+            with writing(folder / "series.csv"):
+                self.csv = _private(folder / "series.csv")
+                self._csv = pa_csv.CSVWriter(str(self.csv), self.schema, write_options=(
+                    pa_csv.WriteOptions(include_header=False)))
+            with writing(folder / "series.parquet"):
+                self.parquet = _private(folder / "series.parquet")
+                self._parquet = pq.ParquetWriter(str(self.parquet), self.schema)
+        except BaseException:
+            self.discard()
+            raise
         self._held: list[pa.RecordBatch] = []
         self.rows = 0
 
@@ -73,39 +84,64 @@ class SeriesPart:
     def _flush(self) -> None:
         if self._held:
             table = pa.Table.from_batches(self._held, schema=self.schema)
-            self._parquet.write_table(table, row_group_size=ROWS_PER_GROUP)
-            self._csv.write_table(table)
+            with writing(self.folder / "series.parquet"):
+                self._parquet.write_table(table, row_group_size=ROWS_PER_GROUP)
+            with writing(self.folder / "series.csv"):
+                self._csv.write_table(table)
             self._held = []
 
     def close(self) -> None:
         self._flush()
-        self._parquet.close()
-        self._csv.close()
+        with writing(self.folder / "series.parquet"):
+            self._parquet.close()
+        with writing(self.folder / "series.csv"):
+            self._csv.close()
+        self._parquet = self._csv = None
 
     def discard(self) -> None:
-        self.csv.unlink(missing_ok=True)
-        self.parquet.unlink(missing_ok=True)
+        """Remove the part files, whatever state they are in."""
+        for writer in (self._parquet, self._csv):
+            if writer is not None:
+                with suppress(Exception):   # a full disk, say: the file goes anyway
+                    writer.close()
+        self._parquet = self._csv = None
+        for path in (self.csv, self.parquet):
+            if path is not None:
+                path.unlink(missing_ok=True)
+
+
+def _join_csv(parts: list[SeriesPart], path: Path, forces: list[str]) -> None:
+    with open(path, "wb") as out:
+        out.write((",".join(schema(forces).names) + "\n").encode())
+        for part in parts:
+            with open(part.csv, "rb") as f:
+                shutil.copyfileobj(f, out, COPY_BLOCK)
+
+
+def _join_parquet(parts: list[SeriesPart], path: Path, forces: list[str]) -> None:
+    with pq.ParquetWriter(str(path), schema(forces)) as writer:
+        for part in parts:
+            source = pq.ParquetFile(str(part.parquet))
+            for group in range(source.num_row_groups):
+                writer.write_table(source.read_row_group(group))
 
 
 def join(parts: list[SeriesPart], folder: Path, forces: list[str]) -> None:
-    """The parts, in order, as `series.csv` (with its header) and `series.parquet`."""
-    csv_path, parquet_path = folder / "series.csv", folder / "series.parquet"
-    csv_partial, parquet_partial = _private(csv_path), _private(parquet_path)
+    """The parts, in order, as `series.csv` (with its header) and `series.parquet`, both
+    renamed into place once both are whole; the parts are removed, however it ends."""
+    targets = {folder / "series.csv": _join_csv, folder / "series.parquet": _join_parquet}
+    partials: list[Path] = []
     try:
-        with open(csv_partial, "wb") as out:
-            out.write((",".join(schema(forces).names) + "\n").encode())
-            for part in parts:
-                with open(part.csv, "rb") as f:
-                    shutil.copyfileobj(f, out, COPY_BLOCK)
-        with pq.ParquetWriter(str(parquet_partial), schema(forces)) as writer:
-            for part in parts:
-                source = pq.ParquetFile(str(part.parquet))
-                for group in range(source.num_row_groups):
-                    writer.write_table(source.read_row_group(group))
-        os.replace(csv_partial, csv_path)
-        os.replace(parquet_partial, parquet_path)
+        for target, fill in targets.items():
+            announce(target)
+            with writing(target):
+                partials.append(_private(target))
+                fill(parts, partials[-1], forces)
+        for partial, target in zip(partials, targets, strict=True):
+            with writing(target):
+                os.replace(partial, target)
     finally:
-        csv_partial.unlink(missing_ok=True)
-        parquet_partial.unlink(missing_ok=True)
+        for partial in partials:
+            partial.unlink(missing_ok=True)
         for part in parts:
             part.discard()

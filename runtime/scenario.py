@@ -32,12 +32,12 @@ point at default parameters, and `bridge_extent(name or None) -> (x_left, x_righ
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 
+from formats import files, schema
 from runtime import motion
 from runtime.motion import Motion
 from runtime.params import InputError
@@ -331,10 +331,7 @@ def read(path_or_text: str | Path, *, vehicle_info: VehicleInfo,
     TOML text. Relative .toml paths in a file are taken from the file's folder. `duration`
     (s), if given, replaces the file's (the command line's `--duration`)."""
     text, origin, folder = _source(path_or_text)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"{origin} is malformed TOML: {err}") from None
+    data = files.parse_toml(text, origin)
     if duration is not None:
         data["duration"] = duration
     try:
@@ -349,16 +346,13 @@ def _source(path_or_text: str | Path) -> tuple[str, str, Path | None]:
     if isinstance(path_or_text, str) and ("=" in path_or_text or "\n" in path_or_text):
         return path_or_text, "scenario", None
     path = Path(path_or_text)
-    try:
-        return path.read_text(), f"scenario file {path}", path.parent
-    except OSError as err:
-        raise InputError(f"scenario file {path} cannot be read: {err.strerror}") from None
+    return files.read_text(path, "scenario file"), f"scenario file {path}", path.parent
 
 
 def from_dict(data: dict, *, vehicle_info: VehicleInfo, bridge_extent: BridgeExtent,
               folder: Path | None = None) -> Scenario:
     """A checked scenario from a parsed TOML table (SI units)."""
-    _keys(data, TOP_KEYS, "top level")
+    schema.keys(data, "top level", TOP_KEYS)
     bridge = data.get("bridge")
     if bridge is not None and not isinstance(bridge, str):
         raise InputError(f"bridge must be a name or a path, got {bridge!r}")
@@ -374,7 +368,7 @@ def from_dict(data: dict, *, vehicle_info: VehicleInfo, bridge_extent: BridgeExt
 def _vehicle(number: int, table: dict, folder: Path | None) -> VehicleEntry:
     name = table.get("vehicle")
     try:
-        _keys(table, VEHICLE_KEYS, "this entry")
+        schema.keys(table, "this entry", VEHICLE_KEYS)
         if not isinstance(name, str) or not name:
             raise InputError(f"vehicle (a name or a path) is missing or not text: {name!r}")
         numbers = {key: _optional_number(table.get(key), key) for key in NUMBERS}
@@ -400,11 +394,6 @@ def _overrides(value) -> dict[str, float]:
         raise InputError(f"set must be a table of NAME = VALUE, got {value!r}")
     return {name: _optional_number(v, f"set: {name}") for name, v in value.items()}
 
-
-def _keys(table: dict, allowed: tuple[str, ...], where: str) -> None:
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise InputError(f"{where}: unknown keys {unknown}; allowed: {', '.join(allowed)}")
 
 
 def _located(name: str | None, folder: Path | None) -> str | None:

@@ -19,16 +19,25 @@ from functools import cached_property
 
 import numpy as np
 
-from runtime import defaults, engine, liftoff, modal, native, ride
+from runtime import budget, defaults, engine, liftoff, modal, native, ride
 from runtime.bridge import Bridge
 from runtime.engine import Case, VehicleRun
 from runtime.manifest import Output
 from runtime.modal import BridgeModes
 from runtime.model import Model
+from runtime.motion import Motion, Segment
 from runtime.params import InputError, vector
 from runtime.road import SampledRoad
 
-RK4_LIMIT = 2.78  # dt * omega on the imaginary axis that classical RK4 still damps correctly
+# |dt lambda| at which classical RK4's stability region ends on the negative real axis (the
+# real root of x^3 - 4 x^2 + 12 x - 24, 2.7853, rounded down); on the imaginary axis it ends
+# at 2.83, so this bound on the spectral radius holds for real and for lightly damped
+# eigenvalues alike. (Between the axes, at damping ratios near 0.55, the edge comes in to 2.62.)
+RK4_LIMIT = 2.785
+# The stability check's sampling (check_dt): at least this many instants per span, and four
+# per half-wave of the highest mode; then rounds of finer instants around the highest peaks.
+SAMPLES_PER_SPAN = 32
+REFINE_ROUNDS, REFINE_PEAKS, REFINE_POINTS = 2, 3, 8
 
 
 @dataclass(frozen=True)
@@ -126,6 +135,7 @@ def plan(values: dict[str, float], dt: float, approach: float, after: float,
     x0 = bridge.x_left - front - approach
     distance = bridge.x_right - bridge.x_left + approach + front - rear
     t_end = distance / values["v"] + after
+    budget.check_steps(t_end, dt, "the crossing")   # before round(): it may be infinite
     n_steps = max(1, round(t_end / dt))  # the last step lands within dt/2 of the exit
     events = sorted(t for off in offsets.values() for edge in (bridge.x_left, bridge.x_right)
                     if 0.0 <= (t := (edge - x0 - off) / values["v"]) <= n_steps * dt)
@@ -173,17 +183,102 @@ def static_start(vehicle: VehicleRun, bridge: BridgeModes, road: SampledRoad | N
     return np.concatenate([q, np.zeros(n_v)])
 
 
-def state_jacobian(vehicle: VehicleRun, bridge: BridgeModes, t: float) -> np.ndarray:
-    """`d x' / d x` of the vehicle on the bridge at rest at time `t` (1/s)."""
-    M, C, K, _ = system_matrices(vehicle, bridge, t)
-    n = len(M)
-    inverse = np.linalg.inv(M)
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-inverse @ K, -inverse @ C]])
+def state_jacobians(vehicle: VehicleRun, bridge: BridgeModes, times: np.ndarray) -> np.ndarray:
+    """`d x' / d x` of the vehicle on the bridge at rest at each of `times` (s), stacked
+    (times x states x states, 1/s): the model's matrices at every instant in one mapped
+    evaluation, its parameters and the bridge's modal data shared."""
+    count = len(times)
+    data = np.column_stack([_contact_data(vehicle, bridge, t)[0] for t in times])
+    mats = vehicle.model.function("vbi_mats").map(count)(
+        np.zeros(2 * len(vehicle.model.contacts)), vehicle.p, data, _bridge_data(bridge))
+    n = mats[0].shape[0]
+    # a mapped output is the instants' matrices side by side, n x (count n)
+    M, C, K = (np.asarray(m, dtype=float).reshape(n, count, n).transpose(1, 0, 2)
+               for m in mats[:3])
+    upper = np.concatenate([np.zeros((count, n, n)), np.broadcast_to(np.eye(n), (count, n, n))],
+                           axis=2)
+    return np.concatenate([upper, -np.linalg.solve(M, np.concatenate([K, C], axis=2))], axis=1)
 
 
-def highest_frequency(jacobian: np.ndarray) -> float:
-    """Largest |eigenvalue| (rad/s)."""
-    return float(np.abs(np.linalg.eigvals(jacobian)).max()) if jacobian.size else 0.0
+def highest_frequencies(jacobians: np.ndarray) -> np.ndarray:
+    """Largest |eigenvalue| of each stacked Jacobian (rad/s); 0 for an empty one."""
+    if not jacobians.shape[-1]:
+        return np.zeros(jacobians.shape[:-2])
+    return np.abs(np.linalg.eigvals(jacobians)).max(axis=-1)
+
+
+def _supports(bridge: BridgeModes) -> np.ndarray:
+    """The deck's ends and, on an FE bridge, every node where no mode moves (a rigid inner
+    support), ascending (m)."""
+    ends = [bridge.x_left, bridge.x_right]
+    if not bridge.tabulated:
+        return np.array(ends)
+    still = np.all(np.abs(bridge.w) <= 1e-9 * np.abs(bridge.w).max(), axis=1)
+    return np.union1d(ends, bridge.nodes[still])
+
+
+def crossing_samples(vehicle: VehicleRun, bridge: BridgeModes, t_end: float) -> np.ndarray:
+    """The instants in [0, t_end] (s) at which the stability check first evaluates the
+    Jacobian, ascending: the start and the end (the vehicle may be off the deck: each alone);
+    every instant an axle is on a support (at the deck's ends the coupling switches on and
+    off); and the vehicle's reference point on a grid over where any axle is on the deck,
+    spaced the shortest span over max(4 n, 32). The frequencies change with the axles' places
+    on the mode shapes, which are smooth, n modes making at most about n half-waves a span:
+    four instants a half-wave bracket every peak, which worst_instant then narrows."""
+    path = Motion(tuple(Segment(*map(float, row)) for row in vehicle.segments))
+    placed = vehicle.direction * vehicle.offsets
+    supports = _supports(bridge)
+    spacing = np.diff(supports).min() / max(4 * bridge.n_modes, SAMPLES_PER_SPAN)
+    first, last = bridge.x_left - placed.max(), bridge.x_right - placed.min()
+    grid = first + spacing * np.arange(math.ceil((last - first) / spacing) + 1)
+    targets = np.concatenate([grid, (supports[:, None] - placed).ravel()])
+    times = np.array([0.0, t_end, *(t for u in targets for t in path.times_at(float(u)))])
+    return np.unique(times[(times >= 0.0) & (times <= t_end)])
+
+
+def _finer(times: np.ndarray, omegas: np.ndarray) -> np.ndarray:
+    """REFINE_POINTS instants between the neighbours of each of the REFINE_PEAKS highest
+    local peaks of `omegas` over `times` (ascending), none of them already in `times`."""
+    padded = np.concatenate([[-np.inf], omegas, [-np.inf]])
+    peaks = np.flatnonzero((omegas >= padded[:-2]) & (omegas >= padded[2:]))
+    best = peaks[np.argsort(-omegas[peaks], kind="stable")[:REFINE_PEAKS]]
+    last = len(times) - 1
+    inside = [np.linspace(times[max(j - 1, 0)], times[min(j + 1, last)], REFINE_POINTS + 2)[1:-1]
+              for j in best]
+    return np.setdiff1d(np.concatenate(inside), times)
+
+
+@dataclass(frozen=True)
+class Worst:
+    """The instant of a vehicle's motion on a bridge with the highest frequency."""
+
+    omega: float              # largest |eigenvalue| of the state Jacobian then (rad/s)
+    vehicle_omega: float      # the same of the vehicle's own rows and columns (rad/s)
+    positions: np.ndarray     # every axle's position then (m, bridge coordinate)
+
+
+def worst_instant(vehicle: VehicleRun, bridge: BridgeModes, t_end: float) -> Worst:
+    """The highest frequency of the vehicle at rest on the bridge over [0, t_end] (s) of its
+    motion: at crossing_samples, then REFINE_ROUNDS times at finer instants around the
+    highest peaks, each round shrinking the gap around them (REFINE_POINTS + 1) / 2-fold."""
+    times = crossing_samples(vehicle, bridge, t_end)
+    jacobians = state_jacobians(vehicle, bridge, times)
+    omegas = highest_frequencies(jacobians)
+    for _ in range(REFINE_ROUNDS):
+        new = _finer(times, omegas)
+        if not new.size:
+            break
+        more = state_jacobians(vehicle, bridge, new)
+        order = np.argsort(np.concatenate([times, new]), kind="stable")
+        times = np.concatenate([times, new])[order]
+        jacobians = np.concatenate([jacobians, more])[order]
+        omegas = np.concatenate([omegas, highest_frequencies(more)])[order]
+    j = int(np.argmax(omegas))
+    n_v = len(vehicle.model.manifest.vehicle_coordinates)
+    n = n_v + bridge.n_modes
+    own = [*range(n_v), *range(n, n + n_v)]
+    return Worst(float(omegas[j]), float(highest_frequencies(jacobians[j][np.ix_(own, own)])),
+                 vehicle.positions(float(times[j])))
 
 
 def _floor_3(x: float) -> float:
@@ -192,34 +287,49 @@ def _floor_3(x: float) -> float:
     return math.floor(x / scale * (1 + 1e-12)) * scale
 
 
-def check_stability(model: Model, prepared: Plan, dt: float) -> float:
-    """Refuse a dt that RK4 cannot integrate stably; return the highest frequency (rad/s)."""
-    vehicle = vehicle_run(model, prepared, None)
-    bridge = prepared.bridge
-    middle = 0.5 * (bridge.x_left + bridge.x_right)
-    t_mid = (middle - prepared.crossing.x0) / prepared.values["v"]
-    jacobians = [state_jacobian(vehicle, bridge, t) for t in (0.0, t_mid)]
-    omega = max(highest_frequency(j) for j in jacobians)
+def _where(worst: Worst, vehicle: VehicleRun, bridge: BridgeModes) -> str:
+    """The axles on the deck at the worst instant, each at x (m) and as a fraction of the
+    deck's length L from its left end."""
+    length = bridge.x_right - bridge.x_left
+    on = [f"axle {k} at x = {x:.4g} m ({(x - bridge.x_left) / length:.2f} L)"
+          for k, x in zip(vehicle.model.contacts, worst.positions, strict=True)
+          if bridge.x_left <= x <= bridge.x_right]
+    return f"with {', '.join(on)}" if on else "with no axle on the deck"
+
+
+def _advice(worst: Worst, modes: int, bridge: BridgeModes, dt: float) -> str:
+    """What fewer modes would do: the vehicle on its own (its rows and columns) sets a floor
+    no mode count can lower; bridge mode i rings at about i^2 omega_1."""
+    fewer = int(math.sqrt(RK4_LIMIT / dt / float(bridge.omega[0])))
+    if dt * worst.vehicle_omega > RK4_LIMIT:
+        return "; fewer modes would not help, the vehicle itself rings that fast"
+    if fewer < 1:
+        return "; even the first bridge mode is too fast for it"
+    return f", or at most {fewer} modes at this dt" if fewer < modes else ""
+
+
+def check_dt(vehicle: VehicleRun, bridge: BridgeModes, t_end: float, dt: float,
+             subject: str) -> float:
+    """Refuse a dt (s) that RK4 cannot integrate stably at the worst instant of [0, t_end]
+    (s) of the vehicle's motion on the bridge (worst_instant), saying where that is and what
+    dt or mode count would do; `subject` names the vehicle. Return the highest frequency
+    (rad/s)."""
+    worst = worst_instant(vehicle, bridge, t_end)
+    omega = worst.omega
     if dt * omega <= RK4_LIMIT:
         return omega
-    # The vehicle on its own (its rows and columns) sets a floor no mode count can lower;
-    # bridge mode i rings at about i^2 omega_1.
-    n_v = len(model.manifest.vehicle_coordinates)
-    n = n_v + bridge.n_modes
-    own = [*range(n_v), *range(n, n + n_v)]
-    omega_vehicle = highest_frequency(jacobians[0][np.ix_(own, own)])
-    omega_1 = float(bridge.omega[0])
-    modes = int(math.sqrt(RK4_LIMIT / dt / omega_1))
-    if dt * omega_vehicle > RK4_LIMIT:
-        advice = "; fewer modes would not help, the vehicle itself rings that fast"
-    elif modes < 1:
-        advice = "; even the first bridge mode is too fast for it"
-    else:
-        advice = f", or at most {modes} modes at this dt" if modes < model.modes else ""
     raise InputError(
-        f"dt = {dt:g} s is beyond RK4's stability limit for {model.name}: the highest "
-        f"frequency is {omega:.4g} rad/s and dt * omega = {dt * omega:.3g} > {RK4_LIMIT}. "
-        f"Use dt <= {_floor_3(RK4_LIMIT / omega):.3g} s{advice}.")
+        f"dt = {dt:g} s is beyond RK4's stability limit for {subject}: "
+        f"{_where(worst, vehicle, bridge)}, the highest frequency is {omega:.4g} rad/s and "
+        f"dt * omega = {dt * omega:.3g} > {RK4_LIMIT}. Use dt <= "
+        f"{_floor_3(RK4_LIMIT / omega):.3g} s{_advice(worst, vehicle.model.modes, bridge, dt)}.")
+
+
+def check_stability(model: Model, prepared: Plan, dt: float) -> float:
+    """Refuse a dt that RK4 cannot integrate stably anywhere on the crossing (check_dt);
+    return the highest frequency (rad/s)."""
+    return check_dt(vehicle_run(model, prepared, None), prepared.bridge,
+                    prepared.crossing.n_steps * dt, dt, model.name)
 
 
 def check_lift_off(model: Model) -> None:
@@ -352,12 +462,26 @@ def integrate_plans(model: Model, plans: list[Plan], dt: float,
     channels = ride.chosen_for(model, dt) if comfort else ()
     cases = [case_of(model, plan, road, channels)
              for plan, road in zip(plans, roads, strict=True)]
+    check_series(cases, keep_series, "the crossing" if len(cases) == 1
+                 else f"{len(cases)} crossings run together")
     start = time.perf_counter()
     if engine_name == "c":
         outcomes = native.integrate_each(cases, dt, keep_series)
     else:
         outcomes = [_integrate_python(case, dt, keep_series) for case in cases]
     return Integrated(engine_name, channels, outcomes, time.perf_counter() - start)
+
+
+def check_series(cases: list[Case], keep_series: bool, what: str) -> None:
+    """Refuse, before the engines allocate them, the series `cases` (of the same vehicles)
+    would hold: their states and outputs if kept, and a lift-off run's log of tire switches
+    (3 values a tire and step) in any case; `what` names the cases."""
+    if not cases:
+        return
+    rows = sum(case.n_steps + 1 for case in cases)
+    first = cases[0]
+    columns = (first.n_x + first.n_y) * keep_series + 3 * first.switch_room // (first.n_steps + 1)
+    budget.check_memory(rows, columns, f"the series of {what}")
 
 
 def shares(plans: list[Plan], seconds: float) -> list[float]:

@@ -12,6 +12,15 @@ written whole under a temporary name and renamed (runtime.files), so a store hol
 chunks only; a row holds a run's index, engine, time share (s), peaks (max, t_max, min,
 t_min of every output), dips below zero, final state and tire switches (lift-off), or where
 it diverged. Parquet keeps every float's bits.
+
+    DIR/chunks/chunk-*.parquet.sha256   the chunk's SHA-256, as `sha256sum` writes it
+
+Each chunk has its own checksum file, written (whole, renamed) after the chunk by whoever
+writes the chunk, so chunks finishing at once on several threads share no file. Every
+chunk is checked before it is read: one without its checksum file (the writer stopped
+between the two), with another checksum, or that Parquet cannot read is reported on stderr
+by name and removed, and its runs are computed again. A store of version 1 (no checksums)
+is refused: start a new one.
 """
 
 from __future__ import annotations
@@ -21,9 +30,12 @@ import hashlib
 import io
 import json
 import struct
+import sys
+from collections.abc import Iterator
 from functools import cache
 from itertools import pairwise
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,9 +47,13 @@ from runtime.params import InputError
 from runtime.road import SampledRoad
 from runtime.simulation import Plan
 
+if TYPE_CHECKING:
+    import pyarrow as pa
+
 FORMAT = "vbi run store"
-VERSION = 1
+VERSION = 2   # 2: every chunk has a checksum file
 CHUNKS = "chunks"
+CHECKSUM = ".sha256"
 
 
 def _feed(digest, obj) -> None:
@@ -135,10 +151,14 @@ def open_for(folder: Path, model: Model, plans: list[Plan], roads: list[SampledR
         return RunStore(folder)
     try:
         held = json.loads(manifest.read_text())
-        known = held["format"] == FORMAT and held["version"] == VERSION
+        version = held["version"] if held["format"] == FORMAT else None
     except (ValueError, KeyError, TypeError):
-        known = False
-    if not known:
+        version = None
+    if version == 1:
+        raise InputError(f"run store {folder} is of version 1, whose chunks have no "
+                         f"checksums; this program keeps version {VERSION}: start a new "
+                         "store in another folder")
+    if version != VERSION:
         raise InputError(f"{manifest}: not a run store of version {VERSION} of this program")
     if held["fingerprint"] != key:
         differs = _difference(held["sweep"], asked)
@@ -177,18 +197,23 @@ class RunStore:
         return sorted(self.chunk_folder.glob("chunk-*.parquet"))
 
     def chunk_runs(self) -> list[list[int]]:
-        """Each chunk file's run indices, as stored."""
-        import pyarrow.parquet as pq
-
-        return [pq.read_table(path, columns=["run"])["run"].to_pylist()
-                for path in self.chunk_files()]
+        """Each intact chunk file's run indices, as stored; a damaged chunk is reported on
+        stderr and removed, so that its runs are computed again."""
+        runs = []
+        for table in self._intact(["run"]):
+            if isinstance(table, DamagedChunkError):
+                print(f"vbi: run store {self.folder}: {table}; its runs are computed again",
+                      file=sys.stderr)
+            else:
+                runs.append(table["run"].to_pylist())
+        return runs
 
     def finished(self) -> set[int]:
-        """Every run a chunk file holds."""
+        """Every run an intact chunk file holds."""
         return {i for runs in self.chunk_runs() for i in runs}
 
     def write(self, records: list[Record]) -> Path:
-        """One finished chunk, whole or not at all."""
+        """One finished chunk, whole or not at all, then its checksum file."""
         import pyarrow.parquet as pq
 
         runs = [r.run for r in records]
@@ -196,18 +221,68 @@ class RunStore:
         path = self.chunk_folder / f"chunk-{min(runs):08d}-{tag}.parquet"
         buffer = io.BytesIO()
         pq.write_table(_table(records), buffer)
-        write_atomic(path, buffer.getvalue())
+        data = buffer.getvalue()
+        write_atomic(path, data)
+        # after the chunk, so a checksum never vouches for a chunk that is not whole yet
+        write_atomic(checksum_path(path), f"{hashlib.sha256(data).hexdigest()}  {path.name}\n")
         return path
 
     def read(self) -> dict[int, Record]:
-        """Every stored run's record, by run index (a run stored twice is read once)."""
-        import pyarrow.parquet as pq
-
+        """Every stored run's record, by run index (a run stored twice is read once). A chunk
+        damaged since the sweep checked the store is removed and refused (InputError)."""
         records: dict[int, Record] = {}
-        for path in self.chunk_files():
-            for record in _records(pq.read_table(path)):
+        damaged = []
+        for table in self._intact():
+            if isinstance(table, DamagedChunkError):
+                damaged.append(str(table))
+                continue
+            for record in _records(table):
                 records.setdefault(record.run, record)
+        if damaged:
+            raise InputError(f"run store {self.folder}: {'; '.join(damaged)}; go on with "
+                             f"--resume {self.folder} to compute its runs again")
         return records
+
+    def _intact(self, columns: list[str] | None = None) -> Iterator[pa.Table | DamagedChunkError]:
+        """Each chunk file's table (its `columns`, or all) once checked; a damaged chunk is
+        removed, with its checksum file, and stands as its DamagedChunkError instead."""
+        for path in self.chunk_files():
+            try:
+                yield _load(path, columns)
+            except DamagedChunkError as why:
+                path.unlink(missing_ok=True)
+                checksum_path(path).unlink(missing_ok=True)
+                yield DamagedChunkError(f"chunk {path.name} is damaged ({why})")
+
+
+class DamagedChunkError(Exception):
+    """A chunk file that must not be read, and why."""
+
+
+def checksum_path(chunk: Path) -> Path:
+    """The file that holds a chunk file's SHA-256."""
+    return chunk.with_name(chunk.name + CHECKSUM)
+
+
+def _load(path: Path, columns: list[str] | None) -> pa.Table:
+    """The chunk file's table (its `columns`, or all), if its checksum file holds the SHA-256
+    of its bytes and Parquet reads them; else DamagedChunkError."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        data = path.read_bytes()
+        said = checksum_path(path).read_bytes().split()[:1]
+    except FileNotFoundError:
+        raise DamagedChunkError("no checksum file") from None
+    except OSError as err:
+        raise DamagedChunkError(f"unreadable: {err.strerror}") from None
+    if said != [hashlib.sha256(data).hexdigest().encode()]:
+        raise DamagedChunkError("checksum mismatch")
+    try:   # the bytes checked, not the file again: it cannot change in between
+        return pq.read_table(pa.BufferReader(data), columns=columns)
+    except (pa.ArrowException, OSError):
+        raise DamagedChunkError("not readable as Parquet") from None
 
 
 def _lists(arrays: list[np.ndarray], kind):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from runtime import defaults, engine, motion, native, ride
+from runtime import budget, defaults, engine, motion, native, ride
 from runtime.bridge import Bridge, load
 from runtime.engine import Case, Integration, VehicleRun
 from runtime.model import Model
@@ -23,15 +23,14 @@ from runtime.provision import model_for
 from runtime.road import SampledRoad
 from runtime.scenario import Scenario, read
 from runtime.simulation import (
-    RK4_LIMIT,
     Crossing,
     Result,
     available_engine,
     bridge_modes,
+    check_dt,
+    check_series,
     constants,
     contact_losses,
-    highest_frequency,
-    state_jacobian,
     static_start,
 )
 
@@ -99,6 +98,7 @@ def plan(scenario: Scenario, *, modes: int = defaults.MODES, dt: float = default
                          "duration (--duration SECONDS, or duration = ... in the scenario)")
     if not (dt > 0 and math.isfinite(dt)):
         raise InputError(f"dt must be a positive number of seconds, got {dt}")
+    budget.check_steps(t_end, dt, "the scenario")
     bridge: Bridge | None = None if scenario.bridge is None else load(scenario.bridge)
     models, values, vehicles, motions = [], [], [], []
     base = {p.name: p.value for p in crossing_parameters()}
@@ -127,16 +127,13 @@ def plan(scenario: Scenario, *, modes: int = defaults.MODES, dt: float = default
 
 
 def check_stability(traffic: Traffic) -> None:
-    """Refuse a dt that RK4 cannot integrate stably with any of the vehicles on the bridge."""
-    dt = traffic.dt
+    """Refuse a dt that RK4 cannot integrate stably with any of the vehicles on the bridge:
+    each vehicle alone with the bridge over the whole run, on its own motion
+    (runtime.simulation.check_dt)."""
+    end = traffic.case.n_steps * traffic.dt
     for k, vehicle in enumerate(traffic.case.vehicles, start=1):
-        omega = highest_frequency(state_jacobian(vehicle, traffic.case.bridge, 0.0))
-        bridge = float(traffic.case.bridge.omega.max())
-        omega = max(omega, bridge)
-        if dt * omega > RK4_LIMIT:
-            raise InputError(f"dt = {dt:g} s is beyond RK4's stability limit for vehicle {k} "
-                             f"({vehicle.model.name}): dt * omega = {dt * omega:.3g} > "
-                             f"{RK4_LIMIT}; use dt <= {RK4_LIMIT / omega:.3g} s")
+        check_dt(vehicle, traffic.case.bridge, end, traffic.dt,
+                 f"vehicle {k} ({vehicle.model.name})")
 
 
 @dataclass
@@ -169,6 +166,7 @@ def run(traffic: Traffic, engine_name: str = defaults.ENGINE, keep_series: bool 
     checked first, unless `checked` says that is done)."""
     if not checked:
         check_stability(traffic)
+    check_series([traffic.case], keep_series, "the scenario")
     name = available_engine(engine_name)
     start = time.perf_counter()
     if name == "c":

@@ -136,7 +136,7 @@ BAD = {
                           "mechanism"),
     "too few elements": (edit("elements = 40", "elements = 2"), "elements must be between 4"),
     "fractional elements": (edit("elements = 40", "elements = 40.5"), "must be an integer"),
-    "unknown key": (edit("mu = 18358.0", "mu = 18358.0\nnu = 0.2"), "unknown key\\(s\\) nu"),
+    "unknown key": (edit("mu = 18358.0", "mu = 18358.0\nnu = 0.2"), r"unknown keys \['nu'\]"),
     "missing E": (edit("E = 3.5e10\n", ""), "'E' is missing"),
     "text for a number": (edit("I = 1.3901", 'I = "big"'), "'I' must be a finite number"),
     "no name": (BASE.replace('name = "test"', ""), "'name' must be a non-empty string"),

@@ -12,6 +12,7 @@ import stat
 import pytest
 
 from runtime import cli, files
+from runtime.files import is_temporary
 
 
 @pytest.fixture
@@ -42,7 +43,7 @@ def test_simulate_writes_summary_and_figures_readable_by_all(tmp_path, umask):
     assert cli.main(["simulate", "--vehicle", "sprung", "--speed", "25", "--out", str(out)]) == 0
     for name in ("summary.json", "timeseries.csv", "body.png", "deflection.png"):
         assert mode(out / name) == 0o644, name
-    assert not [p.name for p in out.iterdir() if p.name.startswith(".")], "temporary left"
+    assert not [p.name for p in out.iterdir() if is_temporary(p.name)], "temporary left"
 
 
 def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):

@@ -30,6 +30,7 @@ from runtime import (
 )
 from runtime import route as route_file
 from runtime.engine import Case, VehicleRun, state_names
+from runtime.files import is_temporary
 from runtime.route_series import ROWS_PER_GROUP, SeriesPart
 from runtime.route_tally import ForceTally
 from runtime.simulation import static_start
@@ -330,7 +331,7 @@ def test_a_profile_file_is_read_from_its_section_start(tmp_path, capsys):
 
 BAD = {
     "unknown key": ("vehicle = \"half6\"\n" + section(100.0) + "colour = 1\n",
-                    "section 1: unknown key 'colour'"),
+                    "section 1: [[sections]] table: unknown keys ['colour']"),
     "road class": ("vehicle = \"half6\"\n" + section(100.0, **{"class": "Z"}),
                    "section 1: road class 'Z'"),
     "bridge fits": ("vehicle = \"half6\"\n" + section(100.0) + section(40.0, bridge="twospan"),
@@ -388,7 +389,7 @@ def test_the_command_writes_equal_thinned_series(tmp_path, capsys):
     for name in ("series.csv", "series.parquet", "route.json", "load_spectra.csv",
                  "route.png"):
         assert (out / name).stat().st_mode & 0o777 == mode
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert not [p for p in out.iterdir() if is_temporary(p.name)]
 
 
 def _umask() -> int:

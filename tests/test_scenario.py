@@ -173,7 +173,7 @@ def test_bad_scenarios_are_refused_with_a_message(text, message):
 
 
 def test_a_missing_file_is_refused():
-    with pytest.raises(InputError, match=r"scenario file .*nothing.toml cannot be read"):
+    with pytest.raises(InputError, match=r"scenario file .*nothing.toml does not exist"):
         read(Path("nothing.toml"))
 
 

@@ -5,14 +5,19 @@ that diverges is reported with its parameters while the others go on (or stops t
 
 from __future__ import annotations
 
+import csv
+import hashlib
 import importlib
 import json
 import os
+import shutil
 import stat
+import struct
 from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from runtime import chunks, cli, params, roughness, simulation
@@ -21,11 +26,12 @@ from runtime.chunks import Diverged, Execution, Failure, RunDivergedError
 from runtime.engine import Integration, NonFiniteStateError, bridge_state_names
 from runtime.provision import model_for
 from runtime.road import spectrum_for
-from runtime.store import RunStore, fingerprint
+from runtime.store import RunStore, checksum_path, fingerprint
 
 DT = 0.002
 MC = ["sweep", "--road", "C", "--seeds", "1:4", "--speeds", "10:30:10", "--dt", str(DT),
       "--no-plots"]
+SMALL = ["sweep", "--speeds", "10:30:10", "--dt", str(DT), "--no-plots", "--jobs", "3"]
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +92,10 @@ def test_records_come_back_from_the_store_to_the_bit(half6, tmp_path):
     finally:
         os.umask(saved)
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o644
-    assert [p.name for p in path.parent.iterdir()] == [path.name]   # no partial file left
+    # no partial file left; the checksum file as sha256sum writes it (sha256sum -c reads it)
+    assert sorted(p.name for p in path.parent.iterdir()) == [path.name, path.name + ".sha256"]
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    assert checksum_path(path).read_text() == f"{digest}  {path.name}\n"
     back = store.read()
     assert sorted(back) == [4, 7, 9, 11] and store.chunk_runs() == [[4, 9, 7, 11]]
     for record in records:
@@ -217,3 +226,82 @@ def test_a_sweep_with_a_diverging_run_lists_it_and_exits_3(tmp_path, monkeypatch
     assert cli.main([*args, "--fail-fast", "--vary", "k_t1=101115:1000101115:999999999",
                      "--out", str(tmp_path / "stopped")]) == 1
     assert not (tmp_path / "stopped" / "sweep.csv").exists()
+
+
+@pytest.fixture(scope="module")
+def stored_sweep(tmp_path_factory):
+    """An uninterrupted sweep's files (whole/) and the store of the same sweep (store/),
+    a chunk a run."""
+    root = tmp_path_factory.mktemp("stored")
+    assert cli.main([*SMALL, "--out", str(root / "whole")]) == 0
+    assert cli.main([*SMALL, "--out", str(root / "first"), "--store", str(root / "store")]) == 0
+    assert len(RunStore(root / "store").chunk_files()) == 3
+    return root
+
+
+def flip_the_last_bit_of_a_peak(chunk, whole):
+    """The chunk's F_c2_max of its run, changed by one unit in the last place (the value
+    sweep.csv shows, found by its bytes)."""
+    run = pq.read_table(chunk, columns=["run"])["run"][0].as_py()
+    with open(whole / "sweep.csv") as file:
+        peak = float(list(csv.DictReader(file))[run]["F_c2_max"])
+    data = bytearray(chunk.read_bytes())
+    assert data.count(struct.pack("<d", peak)) == 1
+    data[data.index(struct.pack("<d", peak))] ^= 1
+    chunk.write_bytes(data)
+
+
+def cut_in_half(chunk, whole):
+    chunk.write_bytes(chunk.read_bytes()[:chunk.stat().st_size // 2])
+
+
+def drop_the_checksum(chunk, whole):
+    checksum_path(chunk).unlink()
+
+
+def garbage_with_its_checksum(chunk, whole):
+    chunk.write_bytes(b"not Parquet")
+    checksum_path(chunk).write_text(hashlib.sha256(b"not Parquet").hexdigest() + "\n")
+
+
+@pytest.mark.parametrize(("damage", "reason"), [
+    (flip_the_last_bit_of_a_peak, "checksum mismatch"), (cut_in_half, "checksum mismatch"),
+    (drop_the_checksum, "no checksum file"), (garbage_with_its_checksum, "not readable as Parquet"),
+])
+def test_a_damaged_chunk_is_named_and_its_runs_computed_again(
+        stored_sweep, tmp_path, monkeypatch, capsys, damage, reason):
+    store = tmp_path / "store"
+    shutil.copytree(stored_sweep / "store", store)
+    chunk = RunStore(store).chunk_files()[1]
+    runs = pq.read_table(chunk, columns=["run"])["run"].to_pylist()
+    damage(chunk, stored_sweep / "whole")
+    computed = counting(monkeypatch)
+    capsys.readouterr()
+    assert cli.main([*SMALL, "--out", str(tmp_path / "resumed"), "--resume", str(store)]) == 0
+    assert (f"run store {store}: chunk {chunk.name} is damaged ({reason}); its runs are "
+            "computed again") in capsys.readouterr().err
+    assert computed == runs
+    assert ((tmp_path / "resumed" / "sweep.csv").read_bytes()
+            == (stored_sweep / "whole" / "sweep.csv").read_bytes())
+    assert RunStore(store).finished() == {0, 1, 2}   # whole again, checksums and all
+
+
+def test_a_chunk_damaged_while_the_sweep_runs_is_refused_when_read(half6, tmp_path):
+    plan = simulation.prepare(half6, params.resolve(half6, {"v": 20.0}), DT)
+    store = RunStore(tmp_path)
+    path = store.write(chunks.compute(half6, [0], [plan], [None], DT, "c", False, False))
+    path.write_bytes(path.read_bytes()[:-1])
+    with pytest.raises(params.InputError, match=rf"chunk {path.name} is damaged \(checksum "
+                       rf"mismatch\); go on with --resume {tmp_path}"):
+        store.read()
+    assert not path.exists() and not checksum_path(path).exists()
+
+
+def test_a_store_of_version_1_without_checksums_is_refused(stored_sweep, tmp_path):
+    store = tmp_path / "store"
+    shutil.copytree(stored_sweep / "store", store)
+    manifest = json.loads((store / "manifest.json").read_text())
+    (store / "manifest.json").write_text(json.dumps({**manifest, "version": 1}))
+    with pytest.raises(params.InputError, match="version 1, whose chunks have no checksums"):
+        cli.cmd_sweep(cli.parser().parse_args([*SMALL, "--out", str(tmp_path / "out"),
+                                               "--resume", str(store)]))

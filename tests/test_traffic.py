@@ -23,6 +23,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from runtime import cli, traffic
+from runtime.outdir import LISTING
 from runtime.road import harmonic_profile, spectrum_for
 
 HERE = Path(__file__).resolve().parent
@@ -313,8 +314,8 @@ def test_a_traffic_run_writes_each_vehicle_and_the_bridge(meeting):
             assert peak["min"] == series[f"{k}.{name}"].min()
     assert summary["bridge"]["peaks"]["w_mid"]["min"] == series["w_mid"].min()
     assert t[-1] == pytest.approx((L + 4.0) / 20.0)
-    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "summary.json", "forces.png",
-                                               "deflection.png"}
+    assert {p.name for p in out.iterdir()} - {LISTING} == {"timeseries.csv", "summary.json",
+                                                           "forces.png", "deflection.png"}
 
 
 @pytest.mark.parametrize(("example", "vehicles"), [("meeting.toml", ["truck2", "half6"]),
