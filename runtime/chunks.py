@@ -162,13 +162,10 @@ def files_key(files: dict[str, bytes]) -> str:
 
 
 def engine_key() -> str:
-    """A hash of this installation's native engine: its C sources and headers and the
-    compile options. Another engine would not give this one's numbers."""
-    folder = Path(native.__file__).parent
-    digest = hashlib.sha256(" ".join((*native.BASE_FLAGS, *native.OPT_FLAGS)).encode())
-    for path in sorted([*folder.glob("*.c"), *folder.glob("*.h")]):
-        digest.update(f"{path.name}\0".encode() + path.read_bytes())
-    return digest.hexdigest()[:16]
+    """The native engine's build (runtime.native.engine_key: its C sources and headers and
+    the compile options, the lanes' included): another build does not resume a store or join
+    a sweep."""
+    return native.engine_key()
 
 
 def step_seconds(model: Model) -> float:

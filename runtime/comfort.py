@@ -245,17 +245,25 @@ def comfort_bands(a_w: float) -> list[str]:
     return labels + ([last[0]] if a_w > last[1] else [])
 
 
+def summary(weighting: str, squared: float, fourth: float, T: float, peak: float,
+            mtvv: float | None) -> dict:
+    """The ISO 2631-1 evaluation of a weighted acceleration over T (s), from its integrals
+    int a_w^2 dt (m^2/s^3) and int a_w^4 dt (m^4/s^7), its largest |a_w| (m/s^2) and MTVV
+    (m/s^2; None if unknown): `a_w` (m/s^2, 0 for T = 0), `mtvv`, `vdv` (m/s^1.75), `crest`,
+    `band` (the Annex C.2.3 labels that contain a_w), `weighting`, `basic_method_applies`
+    (crest <= 9 and neither 6.3.3 ratio exceeded; None without the MTVV). Crossings, sweeps,
+    routes and `comfort` all evaluate here."""
+    a_w = math.sqrt(max(squared, 0.0) / T) if T > 0 else 0.0
+    dose = max(fourth, 0.0) ** 0.25
+    crest = peak / a_w if a_w > 0 else 0.0
+    basic = None if mtvv is None else _basic_method_applies(a_w, mtvv, dose, crest, T)
+    return {"a_w": a_w, "mtvv": mtvv, "vdv": dose, "crest": crest, "band": comfort_bands(a_w),
+            "weighting": weighting, "basic_method_applies": basic}
+
+
 def comfort(a: np.ndarray, dt: float, weighting: str) -> dict:
-    """ISO 2631-1 evaluation of an absolute acceleration series `a` (m/s^2, step `dt` s):
-    `a_w` (m/s^2), `mtvv` (m/s^2), `vdv` (m/s^1.75), `crest`, `basic_method_applies`
-    (crest <= 9 and neither 6.3.3 ratio exceeded), `band` (the Annex C.2.3 labels that
-    contain a_w), `weighting`."""
+    """ISO 2631-1 evaluation (`summary`) of an absolute acceleration series `a` (m/s^2, step
+    `dt` s), weighted here."""
     aw = weight_series(a, dt, weighting)
-    a_w = rms(aw, dt)
-    mtvv = float(running_rms(aw, dt).max())
-    dose = vdv(aw, dt)
-    crest = crest_factor(aw, dt)
-    return {"a_w": a_w, "mtvv": mtvv, "vdv": dose, "crest": crest,
-            "basic_method_applies": _basic_method_applies(a_w, mtvv, dose, crest,
-                                                          duration(aw, dt)),
-            "band": comfort_bands(a_w), "weighting": weighting}
+    return summary(weighting, _integral(aw**2, dt), _integral(aw**4, dt), duration(aw, dt),
+                   float(np.abs(aw).max()), float(running_rms(aw, dt).max()))

@@ -1,8 +1,8 @@
 """Load spectra of a crossing's component forces: every contact, suspension (axle) and seat
 force of a `runtime.simulation.Result`, in N.
 
-Per force, by rainflow counting (ASTM E1049-85 (2011) 5.4.4, runtime.fatigue; a half cycle
-counts 0.5):
+Per force, by rainflow counting (ASTM E1049-85 (2011) 5.4.4, runtime.fatigue with the
+counter of runtime.cycles; a half cycle counts 0.5; a constant force has none):
 
 - the cycle count;
 - the range-mean matrix: BINS x BINS counts, rows the ranges in equal bins on
@@ -86,15 +86,12 @@ def force_spectrum(name: str, kind: str, series: np.ndarray, slopes: Sequence[fl
     """The spectrum of one force history (N)."""
     low, high = float(np.min(series)), float(np.max(series))
     range_edges, mean_edges = _edges(low, high)
-    dels = fatigue.damage_equivalent_load(series, slopes, n_ref)
-    if high == low:
-        # rainflow reads a constant history as a half cycle of range 0, from its first
-        # sample to its last: no load cycle
-        matrix, ranges, exceeded = np.zeros((BINS, BINS)), np.zeros(0), np.zeros(0)
-    else:
-        matrix = fatigue.range_mean_matrix(series, range_edges, mean_edges)
-        ranges, exceeded = fatigue.exceedance(series)
-    return ForceSpectrum(name, kind, low, high, range_edges, mean_edges, matrix, ranges,
+    ranges, means, counts = fatigue.cycles(series)
+    matrix = fatigue.range_mean_matrix(ranges, means, counts, range_edges, mean_edges)
+    distinct, exceeded = fatigue.exceedance(ranges, counts)
+    dels = {float(m): fatigue.damage_equivalent_load(fatigue.power_sum(ranges, counts, m), m,
+                                                     n_ref) for m in slopes}
+    return ForceSpectrum(name, kind, low, high, range_edges, mean_edges, matrix, distinct,
                          exceeded, dels)
 
 

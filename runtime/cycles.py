@@ -1,5 +1,7 @@
-"""Rainflow counting of histories too long to hold, with NumPy: turning points first, then the
-four-point rule, so that counts of consecutive stretches combine exactly.
+"""The rainflow counter: every count of cycles in the runtime (a crossing's load spectra, a
+route's sections, whatever is fed in stretches) is a `Stream`'s. Turning points first, then
+the four-point rule, with NumPy, so that counts of consecutive stretches combine exactly and
+the history never has to be held whole.
 
 ASTM E1049-85 (2011) 5.4.4 counts with a three-point rule whose half cycles depend on where
 the history starts. The four-point rule counts only closed loops: of four consecutive
@@ -11,16 +13,25 @@ residue. Two facts make streaming exact (McInnes and Meehan, Int. J. Fatigue 30 
 - the full cycles of a history are those of each stretch counted alone, plus those of the
   stretches' residues concatenated in order; the residue of the whole is what is left of
   that concatenation;
-- ASTM's count of a history is its four-point full cycles plus ASTM's count of its residue
-  (runtime.fatigue.cycles, the maintained `rainflow` package).
+- ASTM's count of a history is its four-point full cycles plus ASTM's count of its residue.
 
-Removal is done a pass at a time over every pair that qualifies (pairs that share no point:
-removing one never stops another qualifying, it only widens its neighbours), which gives
-the same cycles as the one-by-one stack, in any order. Values in load units.
+ASTM's count of a residue is a half cycle from each of its reversals to the next, in order:
+no inner range of a residue is at most both its neighbours, so its ranges rise to a largest
+and then fall; while they rise, each new range X >= Y closes Y as a half cycle and drops the
+oldest point; past the largest, X < Y to the end, where what is left counts half cycles. (Where
+ASTM counts two half cycles of one range and mean the four-point rule may count one full
+cycle: the same count and damage.)
+
+Removal is done a pass at a time over the pairs that qualify and share no point (of a run of
+neighbouring ones, every other): removing one never stops another qualifying, it only widens
+its neighbours, so this gives the same cycles as the one-by-one stack, in another order.
+Values in load units; a cycle's range is |a - b| and its mean (a + b) / 2, a and b its
+reversals.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +52,15 @@ def turning_points(values: np.ndarray) -> np.ndarray:
     return x[np.r_[True, turn, True]]
 
 
+def _apart(found: np.ndarray) -> np.ndarray:
+    """Of each run of qualifying pairs (neighbours share a point), the first, the third, ...:
+    a pass then removes about half of a run, so a history of equal cycles costs a few passes,
+    not one a cycle."""
+    at = np.arange(found.size)
+    first = np.maximum.accumulate(np.where(found & ~np.r_[False, found[:-1]], at, 0))
+    return found & ((at - first) % 2 == 0)
+
+
 def four_point(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Full cycles (start values `a`, end values `b`) of alternating reversals by the
     four-point rule, and the residue left."""
@@ -49,8 +69,7 @@ def four_point(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     while x.size >= 4:
         r = np.abs(np.diff(x))
         inner = r[1:-1]
-        found = (inner <= r[:-2]) & (inner <= r[2:])
-        found &= ~np.r_[False, found[:-1]]         # two pairs that share a point: the first
+        found = _apart((inner <= r[:-2]) & (inner <= r[2:]))
         if not found.any():
             break
         i = np.flatnonzero(found) + 1
@@ -69,16 +88,37 @@ def joined(*parts: np.ndarray) -> np.ndarray:
     return turning_points(np.concatenate([np.asarray(p, dtype=float) for p in parts]))
 
 
+# sink(ranges, means, count): cycles found, each counted `count` (1 a full cycle, 0.5 a half)
+Sink = Callable[[np.ndarray, np.ndarray, float], None]
+
+
+def _found(a: np.ndarray, b: np.ndarray, count: float, sink: Sink) -> None:
+    if a.size:
+        sink(np.abs(a - b), 0.5 * (a + b), count)
+
+
 @dataclass
 class Stream:
-    """The four-point count of a history fed in stretches: its full cycles go to `sink`
-    (ranges and means, each a full cycle), its residue is kept, the last sample in it the
-    history's latest (it may yet turn out not to be a reversal)."""
+    """The rainflow count of a history fed in stretches: the full cycles go to a sink as they
+    close, the residue is kept (the last sample in it the history's latest: it may yet turn
+    out not to be a reversal), and `finish` gives ASTM's count of it."""
 
     residue: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    def feed(self, values: np.ndarray, sink) -> None:
-        """Count the next samples; `sink(ranges, means)` takes the cycles closed."""
+    def feed(self, values: np.ndarray, sink: Sink) -> None:
+        """Count the next samples; the full cycles they close go to `sink`."""
         a, b, self.residue = four_point(joined(self.residue, values))
-        if a.size:
-            sink(np.abs(a - b), 0.5 * (a + b))
+        _found(a, b, 1.0, sink)
+
+    def then(self, later: Stream, sink: Sink) -> Stream:
+        """The stream of this history followed by `later`'s (each counted alone): the full
+        cycles their joined residues close go to `sink`."""
+        a, b, residue = four_point(joined(self.residue, later.residue))
+        _found(a, b, 1.0, sink)
+        return Stream(residue)
+
+    def finish(self, sink: Sink) -> None:
+        """The residue's half cycles to `sink`, so that with the full cycles fed before they
+        are ASTM E1049-85's count of the whole history. The stream is left as it was:
+        feeding may go on."""
+        _found(self.residue[:-1], self.residue[1:], 0.5, sink)

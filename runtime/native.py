@@ -221,23 +221,49 @@ def _compiler_id(cc: str) -> str:
     return subprocess.run([cc, "--version"], capture_output=True, text=True).stdout
 
 
-def library_path(name: str, sources: list[Path], cc: str, flags: tuple[str, ...]) -> Path:
-    """Where a library is cached: named by a hash of the compiler, the flags and every source,
-    the interface header included."""
-    digest = hashlib.sha256(_compiler_id(cc).encode() + " ".join(flags).encode())
+def build_key(sources: list[Path], options: tuple[str, ...]) -> str:
+    """The hash (16 hex digits) of a build: its options in order, then each source's name and
+    bytes. Every hash of the runtime's C goes through here."""
+    digest = hashlib.sha256()
+    for option in options:
+        digest.update(f"{option}\0".encode())
     for path in sources:
-        digest.update(path.read_bytes())
-    return cache_root() / "native" / f"{name}_{digest.hexdigest()[:16]}.so"
+        data = path.read_bytes()
+        digest.update(f"{path.name}\0{len(data)}\0".encode())
+        digest.update(data)
+    return digest.hexdigest()[:16]
+
+
+def engine_flags() -> tuple[str, ...]:
+    """The engine's compile options, the lanes' (runtime.lanes.flags) last."""
+    return (*BASE_FLAGS, *OPT_FLAGS, *lanes.flags())
+
+
+def engine_key() -> str:
+    """The build of this installation's native engine, as a run store records it and a
+    cluster worker must match it: every C source and header of the runtime (the engine's and
+    the model table's) with the engine's options. The lane options (W lanes, or none) are
+    left out: lanes give one lane's numbers to the bit (tests/test_lanes.py), so workers with
+    different vector units may share a sweep. Nor is the compiler part of it: the same
+    sources and options built by another compiler are the same engine."""
+    folder = Path(__file__).parent
+    return build_key(sorted([*folder.glob("*.c"), *folder.glob("*.h")]),
+                     (*BASE_FLAGS, *OPT_FLAGS))
+
+
+def library_path(name: str, sources: list[Path], cc: str, flags: tuple[str, ...]) -> Path:
+    """Where a library is cached: named by the build key of every source (the interface
+    header included), the compiler and the flags."""
+    return cache_root() / "native" / f"{name}_{build_key(sources, (_compiler_id(cc), *flags))}.so"
 
 
 def _build(name: str, sources: list[Path], includes: list[Path],
-           extra: tuple[str, ...] = ()) -> ctypes.CDLL:
-    """Compile the C files among `sources` into the cache (once) and load the library;
-    `extra` options after the others (the lanes')."""
+           flags: tuple[str, ...]) -> ctypes.CDLL:
+    """Compile the C files among `sources` with `flags` into the cache (once) and load the
+    library."""
     cc = compiler()
     if cc is None:
         raise CompilerMissingError("no C compiler found (set $CC)")
-    flags = (*BASE_FLAGS, *OPT_FLAGS, *extra)
     target = library_path(name, sources, cc, flags)
     if not target.exists():
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -270,7 +296,7 @@ def _declare(lib: ctypes.CDLL, *names: str) -> ctypes.CDLL:
 def engine_library() -> ctypes.CDLL:
     """The time loops, `rk4.c` and `lanes.c`, compiled once for every model."""
     sources = [RK4_SOURCE, LANES_SOURCE, ONE_LANE_SOURCE, HEADER, PLACES, LANES_HEADER]
-    return _declare(_build("engine", sources, [HEADER.parent], lanes.flags()),
+    return _declare(_build("engine", sources, [HEADER.parent], engine_flags()),
                     "vbi_integrate", "vbi_integrate_many", "vbi_lane_width",
                     "vbi_integrate_lanes")
 
@@ -288,12 +314,13 @@ def library(folder: Path) -> NativeModel:
     """The compiled model in `folder` (model.c with model_table.c, and its functions over
     lanes where the machine and the model have them), built on first use."""
     sources = [TABLE_SOURCE, HEADER, folder / "model.c", folder / "model.h"]
-    includes, extra, over_lanes = [HEADER.parent, folder], (), lanes.model_header(folder)
+    includes, flags = [HEADER.parent, folder], (*BASE_FLAGS, *OPT_FLAGS)
+    over_lanes = lanes.model_header(folder)
     if over_lanes is not None:
         sources += [LANES_HEADER, over_lanes]
         includes.append(over_lanes.parent)
-        extra = lanes.flags()
-    lib = _declare(_build(folder.name, sources, includes, extra), "vbi_model_functions")
+        flags = engine_flags()
+    lib = _declare(_build(folder.name, sources, includes, flags), "vbi_model_functions")
     table = _Model()
     lib.vbi_model_functions(ctypes.byref(table))
     return NativeModel(lib, table)

@@ -162,11 +162,25 @@ def duration(result: Result) -> float:
     return result.crossing.n_steps * result.dt
 
 
+def _evaluated(result: Result) -> dict[Channel, dict]:
+    """runtime.comfort.summary of each channel over the whole run; the MTVV only where the
+    run kept its series."""
+    T, names = duration(result), result.output_names
+    out = {}
+    for channel, (square, fourth) in zip(result.channels, integrals(result).values(),
+                                         strict=True):
+        high, _, low, _ = result.integration.peaks[names.index(channel.output)]
+        mtvv = None
+        if result.integration.outputs is not None:
+            mtvv = float(comfort.running_rms(result.series(channel.output), result.dt).max())
+        out[channel] = comfort.summary(channel.weighting, square, fourth, T,
+                                       max(abs(high), abs(low)), mtvv)
+    return out
+
+
 def row(result: Result) -> dict[str, float]:
     """`a_w_<channel>`, the r.m.s. weighted acceleration of each channel (m/s^2)."""
-    T = duration(result)
-    return {f"a_w_{name}": math.sqrt(max(square, 0.0) / T)
-            for name, (square, _) in integrals(result).items()}
+    return {channel.output: found["a_w"] for channel, found in _evaluated(result).items()}
 
 
 def columns(result: Result) -> list[str]:
@@ -176,25 +190,12 @@ def columns(result: Result) -> list[str]:
 
 def summary(result: Result) -> dict:
     """Per channel: `a_w` (m/s^2), `mtvv` (m/s^2), `vdv` (m/s^1.75), `crest`, `band`,
-    `weighting`, `basic_method_applies`, `T` (s), over the whole run; `mtvv` and
+    `weighting`, `basic_method_applies`, `place`, `T` (s), over the whole run; `mtvv` and
     `basic_method_applies` are None without the series. Without channels because the step
     is too long: `not_computed` and why."""
     if not result.channels:
         reason = too_long(result.model, result.dt)
         return {} if reason is None else {"not_computed": reason}
-    T, names = duration(result), result.output_names
-    out = {}
-    for channel, (square, fourth) in zip(result.channels, integrals(result).values(),
-                                         strict=True):
-        a_w, dose = math.sqrt(max(square, 0.0) / T), max(fourth, 0.0) ** 0.25
-        high, _, low, _ = result.integration.peaks[names.index(channel.output)]
-        crest = max(abs(high), abs(low)) / a_w if a_w > 0 else 0.0
-        mtvv = basic = None
-        if result.integration.outputs is not None:
-            mtvv = float(comfort.running_rms(result.series(channel.output), result.dt).max())
-            basic = comfort._basic_method_applies(a_w, mtvv, dose, crest, T)
-        out[channel.name] = {"a_w": a_w, "mtvv": mtvv, "vdv": dose, "crest": crest,
-                             "band": comfort.comfort_bands(a_w),
-                             "weighting": channel.weighting, "basic_method_applies": basic,
-                             "place": channel.place, "T": T}
-    return out
+    T = duration(result)
+    return {channel.name: {**found, "place": channel.place, "T": T}
+            for channel, found in _evaluated(result).items()}

@@ -1,14 +1,14 @@
 """What a route keeps of its history, per section: the component forces' rainflow counts and
 extremes, the ride comfort integrals, in memory that does not grow with the distance driven.
 
-Per force (N, static load included): full cycles by the four-point rule (runtime.cycles) as
+Per force (N, static load included): full cycles by the rainflow counter (runtime.cycles) as
 counts in BINS equal range bins on [0, RANGE_SPAN x its static value] (one more bin for
 larger ranges) and the power sums sum n_i S_i^m of every slope, exact; the rainflow residue;
 the largest and smallest value with their time and place. Tallies of consecutive stretches
 merge in order (the residues are concatenated and counted), so a section cut into pieces,
 or the whole route from its sections, counts as one history. The final count adds ASTM
 E1049-85 5.4.4's count of the residue (half cycles), so it is the standard's count of the
-whole history.
+whole history; the DEL is runtime.fatigue's, the comfort metrics runtime.comfort.summary.
 
 Per comfort channel (ISO 2631-1): the integrals of a_w^2 and a_w^4 over the section's time
 (from the loop's integral states), its largest |a_w| and the largest 1 s running r.m.s.
@@ -54,12 +54,12 @@ class ForceTally:
         where = np.minimum((ranges / self.width).astype(np.int64), BINS)
         self.counts += np.bincount(where, weights, minlength=BINS + 1)
         for j, m in enumerate(self.slopes):
-            self.power[j] += float(np.sum(weights * ranges**m))
+            self.power[j] += fatigue.power_sum(ranges, weights, m)
         self.largest = max(self.largest, float(ranges.max()))
 
     def feed(self, values: np.ndarray, t: np.ndarray, x: np.ndarray) -> None:
         """The next samples of the force (N) at times `t` (s) and places `x` (m)."""
-        self.stream.feed(values, lambda ranges, _means: self.add(ranges))
+        self.stream.feed(values, self._sink)
         i, j = int(np.argmax(values)), int(np.argmin(values))
         if values[i] > self.high[0]:
             self.high = (float(values[i]), float(t[i]), float(x[i]))
@@ -72,9 +72,7 @@ class ForceTally:
         out.counts += later.counts
         out.power += later.power
         out.largest = max(out.largest, later.largest)
-        a, b, out.stream.residue = cycles.four_point(cycles.joined(self.stream.residue,
-                                                                   later.stream.residue))
-        out.add(np.abs(a - b))
+        out.stream = self.stream.then(later.stream, out._sink)
         out.high = max(self.high, later.high, key=lambda h: h[0])
         out.low = min(self.low, later.low, key=lambda h: h[0])
         return out
@@ -82,12 +80,13 @@ class ForceTally:
     def closed(self) -> ForceTally:
         """A copy with the residue counted by ASTM E1049-85 5.4.4 (its half cycles)."""
         out = copy.deepcopy(self)
-        residue = out.stream.residue
-        if residue.size >= 2 and np.ptp(residue) > 0:
-            ranges, _, weights = fatigue.cycles(residue)
-            out.add(ranges, weights)
-        out.stream.residue = np.zeros(0)
+        self.stream.finish(out._sink)
+        out.stream = cycles.Stream()
         return out
+
+    def _sink(self, ranges: np.ndarray, _means: np.ndarray, count: float) -> None:
+        """Cycles from the counter: only their ranges are binned."""
+        self.add(ranges, count)
 
     def kept_bytes(self) -> int:
         """The size of what this tally keeps (B)."""
@@ -104,7 +103,7 @@ class ForceTally:
                 if rows else [])
         steps = [[float(r - self.width), n] for r, n in kept]
         return {"cycles": float(done.counts.sum()), "largest_range": done.largest,
-                "del": {f"{m:g}": (p / n_ref) ** (1 / m)
+                "del": {f"{m:g}": fatigue.damage_equivalent_load(p, m, n_ref)
                         for m, p in zip(self.slopes, done.power, strict=True)},
                 **_extreme("max", self.high), **_extreme("min", self.low),
                 "range_bin": self.width, "above_bins": float(done.counts[-1]),
@@ -141,15 +140,10 @@ class ComfortTally:
                             max(self.mtvv, later.mtvv))
 
     def summary(self, channel) -> dict:
-        T = self.seconds
-        a_w = math.sqrt(max(self.squared, 0.0) / T) if T > 0 else 0.0
-        dose = max(self.fourth, 0.0) ** 0.25
-        crest = self.peak / a_w if a_w > 0 else 0.0
-        return {"a_w": a_w, "mtvv": self.mtvv, "vdv": dose, "crest": crest,
-                "band": comfort.comfort_bands(a_w), "weighting": channel.weighting,
-                "basic_method_applies": comfort._basic_method_applies(a_w, self.mtvv, dose,
-                                                                      crest, T),
-                "place": channel.place, "T": T}
+        """ISO 2631-1 metrics of the stretch (runtime.comfort.summary), its place and T (s)."""
+        return {**comfort.summary(channel.weighting, self.squared, self.fourth, self.seconds,
+                                  self.peak, self.mtvv),
+                "place": channel.place, "T": self.seconds}
 
 
 @dataclass

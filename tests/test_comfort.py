@@ -240,6 +240,23 @@ def test_comfort_reports_the_weighted_sine_and_the_basic_method():
     assert short["basic_method_applies"] is False
 
 
+def test_the_summary_from_integrals_by_hand():
+    """T = 16 s, int a_w^2 = 16 x 0.36 (a_w = 0.6), int a_w^4 = 2^4 (VDV = 2), peak 1.8
+    (crest 3), MTVV 0.8: MTVV / a_w = 1.33 <= 1.5 and VDV / (a_w T^(1/4)) = 2 / 1.2 = 1.67
+    <= 1.75, so the basic method applies; with a VDV of 2.2 (ratio 1.83) it does not."""
+    found = comfort.summary("Wk", 16 * 0.36, 2.0**4, 16.0, 1.8, 0.8)
+    assert found == {"a_w": pytest.approx(0.6, rel=1e-15), "mtvv": 0.8,
+                     "vdv": pytest.approx(2.0, rel=1e-15), "crest": pytest.approx(3.0),
+                     "band": ["a little uncomfortable", "fairly uncomfortable"],
+                     "weighting": "Wk", "basic_method_applies": True}
+    assert comfort.summary("Wk", 16 * 0.36, 2.2**4, 16.0, 1.8, 0.8)[
+        "basic_method_applies"] is False
+    assert comfort.summary("Wb", 16 * 0.36, 2.0**4, 16.0, 1.8, None)[
+        "basic_method_applies"] is None          # no MTVV (no series kept): not judged
+    idle = comfort.summary("Wd", 0.0, 0.0, 0.0, 0.0, 0.0)     # nothing driven yet
+    assert (idle["a_w"], idle["crest"], idle["basic_method_applies"]) == (0.0, 0.0, True)
+
+
 def test_a_zero_series_is_comfortable():
     result = comfort.comfort(np.zeros(1000), 1e-3, "Wd")
     assert (result["a_w"], result["crest"], result["vdv"]) == (0.0, 0.0, 0.0)

@@ -42,3 +42,34 @@ def libraries(cache) -> Counter:
     files = list((cache / "native").iterdir())
     assert all(path.suffix == ".so" for path in files), files
     return Counter(path.stem.rsplit("_", 1)[0] for path in files)
+
+
+def test_one_build_key_for_the_cache_and_the_engine(tmp_path, monkeypatch):
+    """The key of a build changes with any option (their order too), a source's bytes or its
+    name; the engine's key is that of every runtime C file with the engine's options, the
+    lane options left out (lanes are bit-identical to one lane), and the sweep's chunks and
+    stores use it."""
+    from runtime import chunks, lanes, native
+
+    a, b = tmp_path / "a.c", tmp_path / "b.h"
+    a.write_text("int x;\n")
+    b.write_text("int y;\n")
+    key = native.build_key([a, b], ("-O2", "-Wall"))
+    assert len(key) == 16 and key == native.build_key([a, b], ("-O2", "-Wall"))
+    assert key != native.build_key([a, b], ("-Wall", "-O2"))
+    assert key != native.build_key([a, b], ("-O2 -Wall",))
+    renamed = tmp_path / "c.c"
+    renamed.write_text("int x;\n")
+    assert key != native.build_key([renamed, b], ("-O2", "-Wall"))
+    b.write_text("int y; \n")
+    assert key != native.build_key([a, b], ("-O2", "-Wall"))
+
+    sources = sorted([*native.RK4_SOURCE.parent.glob("*.c"),
+                      *native.RK4_SOURCE.parent.glob("*.h")])
+    assert native.RK4_SOURCE in sources and native.TABLE_SOURCE in sources
+    monkeypatch.setattr(lanes, "flags", lambda: ())
+    without = native.engine_key()
+    assert without == native.build_key(sources, (*native.BASE_FLAGS, *native.OPT_FLAGS))
+    monkeypatch.setattr(lanes, "flags", lambda: ("-DVBI_LANES=4", '-DVBI_LANE_ISA="avx2"'))
+    assert native.engine_key() == without
+    assert chunks.engine_key() == native.engine_key()

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import rainflow
 
 from runtime import (
     cli,
     comfort,
-    cycles,
     fatigue,
     motion,
     native,
@@ -99,9 +99,16 @@ def driven(drive: route_run.Drive, folder: Path, **options):
     return done, {k: np.concatenate(v) for k, v in columns.items()}
 
 
+def package_cycles(values) -> list[tuple[float, float, float]]:
+    """(range, mean, count) of the `rainflow` package's ASTM count of a whole history (its
+    last sample repeated: the package drops the end of a two-sample history)."""
+    values = [*values, *values[-1:]]
+    return [(r, m, c) for r, m, c, _, _ in rainflow.extract_cycles(values)]
+
+
 def astm(values: np.ndarray, slope: float = 5.0) -> tuple[float, float]:
     """The package's cycle count and DEL of a whole history."""
-    ranges, _, counts = fatigue.cycles(values)
+    ranges, _, counts = np.array(package_cycles(values)).T
     return float(counts.sum()), float((np.sum(counts * ranges**slope) / fatigue.N_REF)
                                       ** (1 / slope))
 
@@ -245,7 +252,7 @@ def test_overlap_sensitivity(tmp_path):
 
 def test_rainflow_of_stretches_is_astm_of_the_whole():
     """Random histories (ties included) cut into pieces, each fed in chunks: the streamed full
-    cycles, the joined residues' full cycles and ASTM's count of the last residue give the
+    cycles, the joined residues' full cycles and the half cycles of the last residue give the
     package's count of the whole history, cycle for cycle by (range, mean)."""
     rng = np.random.default_rng(0)
     for trial in range(400):
@@ -255,24 +262,22 @@ def test_rainflow_of_stretches_is_astm_of_the_whole():
                                   replace=False))
         found = defaultdict(float)
 
-        def sink(ranges, means, found=found):
+        def sink(ranges, means, count, found=found):
             for r, m in zip(ranges, means, strict=True):
-                found[(round(r, 9), round(m, 9))] += 1.0
+                found[(round(r, 9), round(m, 9))] += count
 
-        residues = []
+        streams = []
         for stretch in np.split(x, cuts):
-            stream = ForceTally(1.0, (3.0,)).stream
+            streams.append(ForceTally(1.0, (3.0,)).stream)
             for chunk in np.array_split(stretch, 2):
                 if chunk.size:
-                    stream.feed(chunk, sink)
-            residues.append(stream.residue)
-        a, b, residue = cycles.four_point(cycles.joined(*residues))
-        sink(np.abs(a - b), 0.5 * (a + b))
-        if residue.size >= 2:
-            for r, m, c in zip(*fatigue.cycles(residue), strict=True):
-                found[(round(r, 9), round(m, 9))] += c
+                    streams[-1].feed(chunk, sink)
+        whole = streams[0]
+        for later in streams[1:]:
+            whole = whole.then(later, sink)
+        whole.finish(sink)
         expected = defaultdict(float)
-        for r, m, c in zip(*fatigue.cycles(x), strict=True):
+        for r, m, c in package_cycles(list(x)):
             expected[(round(r, 9), round(m, 9))] += c
         assert {k: v for k, v in found.items() if k[0] > 0} == \
             {k: v for k, v in expected.items() if k[0] > 0}
