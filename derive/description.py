@@ -16,6 +16,7 @@ from pathlib import Path
 
 import sympy as sp
 
+from derive.components import LINK_PART_KEYS, Component, parts
 from formats import expressions, files, schema
 from formats.errors import InputError
 
@@ -68,11 +69,18 @@ class Body:
 
 @dataclass(frozen=True)
 class Link:
+    """A suspension or seat between two body points: its components (derive.components), a
+    spring and a damper first."""
+
     name: str
     lower: Point
     upper: Point
-    k: sp.Symbol
-    c: sp.Symbol
+    parts: tuple[Component, ...]
+
+    @property
+    def stiffness(self) -> sp.Expr:
+        """About the static position (N/m): what shares the static loads."""
+        return sp.Add(*(p.stiffness() for p in self.parts))
 
 
 @dataclass(frozen=True)
@@ -124,7 +132,8 @@ def available() -> list[str]:
 TOP_KEYS = ("name", "title", "body", "parameters", "bodies", "links", "contacts", "joints")
 PARAMETER_KEYS = ("value", "unit", "kind", "text")
 BODY_KEYS = ("name", "mass", "pitch", "inertia")
-LINK_KEYS = ("name", "lower", "upper", "k", "c")
+LINK_KEYS = ("name", "lower", "upper", *LINK_PART_KEYS)
+LINK_REQUIRED = ("name", "lower", "upper", "k", "c")
 POINT_KEYS = ("body", "arm")
 TIRE_KEYS = ("name", "offset", "wheel", "k", "c")
 FORCE_KEYS = ("name", "offset", "load")
@@ -172,6 +181,7 @@ class _Reader:
     def __init__(self, where: str, params: tuple[Parameter, ...]):
         self.where = where
         self.symbols = {p.name: sp.Symbol(p.name) for p in params}
+        self.values = {self.symbols[p.name]: p.value for p in params}
         self.bodies: set[str] = set()
 
     def symbol(self, name: object, role: str) -> sp.Symbol:
@@ -268,11 +278,10 @@ def _body(read: _Reader, name: str, entry: dict) -> Body:
 
 def _link(read: _Reader, name: str, entry: dict) -> Link:
     role = f"link {name}"
-    schema.keys(entry, f"{read.where}: {role}", LINK_KEYS, LINK_KEYS)
+    schema.keys(entry, f"{read.where}: {role}", LINK_KEYS, LINK_REQUIRED)
     return Link(name, read.point(entry["lower"], f"{role} lower end"),
                 read.point(entry["upper"], f"{role} upper end"),
-                read.symbol(entry["k"], f"{role} stiffness"),
-                read.symbol(entry["c"], f"{role} damping"))
+                parts(name, entry, read.where, read.symbol, read.expression, read.values))
 
 
 def _joints(read: _Reader, entries: list[tuple[str, dict]]) -> tuple[Joint, ...]:

@@ -1,8 +1,9 @@
 """Stage 5, emission: the SymPy expressions become CasADi SX graphs, then C source, a header
 and serialized functions. A vehicle model knows neither its bridge nor its motion; they come
 in as contact data `s`: the mode shapes and slopes at each contact (zero off the deck), the
-contact positions, on-bridge flags and touch flags (a wheel touches or flies), the contacts'
-speed and the vehicle's acceleration. Nine functions are emitted:
+contact positions, on-bridge flags, touch flags (a wheel touches or flies) and the links'
+kink flags (derive.components: a bump stop engaged or not, a damper in compression or
+rebound), the contacts' speed and the vehicle's acceleration. Nine functions are emitted:
 
 - `vbi_f(xv, e, r, p, s) -> (xv', Q)`: the vehicle's state derivative, `xv = [q, q']`, and
   its modal loads `Q_i`, the generalized forces on the bridge's modes, from the bridge's
@@ -17,10 +18,13 @@ speed and the vehicle's acceleration. Nine functions are emitted:
 - `vbi_fg(xv, e, r, p, s, k, g) -> (xv', Q)`, `vbi_fyg(xv, e, r, p, s, k, g) -> (xv', Q, y)`:
   the same as `vbi_f`, and with the outputs, from those;
 - `vbi_touch(xv, e, r, p, s, k, g) -> P`, the would-be force `P_k` of each tire
-  (derive.outputs.would_be_forces), whose zeros are the lift-off and touchdown events: a
-  function of its own, since the engine evaluates it where it needs no outputs (at the end
-  of every step and in the root finding), and it is a few operations;
-- `vbi_const(p) -> c`, the static loads and forces and the contact offsets;
+  (derive.outputs.would_be_forces), whose zeros are the lift-off and touchdown events, then
+  each kink's switch function (derive.outputs.kink_functions), whose zeros are where a
+  link's force law switches: a function of its own, since the engine evaluates it where it
+  needs no outputs (at the end of every step and in the root finding), and it is a few
+  operations;
+- `vbi_const(p) -> c`, the static loads and forces, the values of the links' components
+  beyond a linear spring and damper, and the contact offsets;
 - `vbi_mats(r, p, s, b) -> (M, C, K, F)`, the matrices of the whole system's
   `M q'' + C q' + K q = F`, `q = [vehicle, eta]`, with the bridge's modal mass, damping and
   stiffness `b = [N, C, Pi]` (serialized only: the time loop does not need them).
@@ -39,8 +43,9 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from derive.components import linear
 from derive.lagrange import Equation
-from derive.outputs import would_be_forces
+from derive.outputs import kink_functions, would_be_forces
 from derive.statics import Statics, StiffnessMethod
 from derive.symbols import (
     ACCELERATION,
@@ -282,8 +287,8 @@ def contact_data(system: System) -> dict[sp.Basic, str]:
     """The contact data `s` in order, each entry's SymPy symbol or function and its name:
     `phi_i` at every contact (contact by contact), their slopes, the positions `xi_k`, the
     on-bridge flags `on_k`, the touch flags `touch_k` of the contacts with a wheel (a rigid
-    contact cannot lift off), then the contacts' speed `u_dot` and the vehicle's forward
-    acceleration `a_fwd`."""
+    contact cannot lift off), the links' kink flags `kink_<link>_<part>`, then the contacts'
+    speed `u_dot` and the vehicle's forward acceleration `a_fwd`."""
     contacts = [(k.name, system.positions[k.name]) for k in system.vehicle.contacts]
     modes = range(1, system.modes + 1)
     out: dict[sp.Basic, str] = {}
@@ -293,9 +298,17 @@ def contact_data(system: System) -> dict[sp.Basic, str]:
     out.update({on_bridge(k): f"on_{k}" for k, _ in contacts})
     out.update({touching(k.name): f"touch_{k.name}" for k in system.vehicle.contacts
                 if k.wheel is not None})
+    out.update({flag: flag.name for flag in kink_functions(system)})
     out[SPEED] = "u_dot"
     out[ACCELERATION] = "a_fwd"
     return out
+
+
+def component_values(system: System) -> dict[str, sp.Expr]:
+    """The values of the components of every link that is more than a linear spring and
+    damper, by `<component>.<link>.<key>` (derive.components), for `vbi vehicle`."""
+    return {name: value for link in system.vehicle.links if not linear(link.parts)
+            for part in link.parts for name, value in part.constants().items()}
 
 
 def modal_loads(system: System, eqs: tuple[Equation, ...]) -> list[sp.Expr]:
@@ -356,8 +369,9 @@ def emit(system: System, eqs: tuple[Equation, ...], statics: Statics,
     convert.memo.update({solved_for[c.ddq]: acc for c, acc in zip(own, accelerations,
                                                                    strict=True)})
     y = ca.vertcat(*[convert(expr.xreplace(solved_for)) for expr in outputs.values()])
-    touch = ca.vertcat(*[convert(expr) for expr in would_be_forces(system).values()])
-    constants = {**statics.forces, **offsets}
+    switching = [*would_be_forces(system).values(), *kink_functions(system).values()]
+    touch = ca.vertcat(*[convert(expr) for expr in switching])
+    constants = {**statics.forces, **component_values(system), **offsets}
     const = ca.vertcat(*[convert(expr) for expr in constants.values()])
     residual = ca.vertcat(*[convert(eq.lhs - eq.rhs) for eq in eqs])
     inverses, inverse_values = convert.inverse_values()

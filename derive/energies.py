@@ -23,12 +23,19 @@ point load and `-(1 - touch_k) f_ck dh_k/dq` on `Q`; in flight the vehicle falls
 weight (its centre of mass at `-g`). Multiplying by `touch_k = 1` is exact, so the bilateral
 contact (the paper's) is unchanged. A contact without a wheel, a bare moving force, is rigid
 and cannot lift off: it has no `touch_k`.
+
+A link's energy and dissipation are its components' (derive.components), about the static
+position: a linear spring's `k d^2 / 2` and a damper's `c d'^2 / 2` as always, a
+progressive spring's `k3 d^4 / 4` on top, a stop's `kink k (d -/+ gap)^2 / 2` and an
+asymmetric damper's rate `kink c_compression + (1 - kink) c_rebound`, with the kink flags
+runtime data like `touch_k`. The stops carry no static load, so `V_0` is unchanged.
 """
 
 from __future__ import annotations
 
 import sympy as sp
 
+from derive.components import travel
 from derive.description import Contact, Vehicle, run_parameters
 from derive.kinematics import bounce, ddt, point_height, vehicle_coordinates
 from derive.symbols import (
@@ -101,9 +108,11 @@ def build(vehicle: Vehicle, modes: int) -> System:
         if body.pitch:
             Ek += body.inertia * sp.Symbol(f"d{body.pitch}") ** 2
     for link in vehicle.links:
-        stretch = point_height(vehicle, link.upper) - point_height(vehicle, link.lower)
-        Ep += link.k * stretch**2
-        D += link.c * rate(stretch) ** 2
+        moved = travel(point_height(vehicle, link.lower), point_height(vehicle, link.upper),
+                       rate)
+        for part in link.parts:  # twice each: the sums are halved below
+            Ep += 2 * part.energy(moved)
+            D += 2 * part.dissipation(moved)
     static_loads = {}
     Q = {c.q: sp.S.Zero for c in coords}
     for contact in vehicle.contacts:

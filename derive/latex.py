@@ -8,9 +8,12 @@ import re
 
 import sympy as sp
 
+from derive.components import linear
+from derive.description import Link
 from derive.energies import deflection_at
 from derive.kinematics import bounce
 from derive.lagrange import Equation
+from derive.outputs import link_travel
 from derive.statics import Statics
 from derive.symbols import ACCELERATION, SPEED, ModeSlope
 from derive.system import System
@@ -32,11 +35,51 @@ def symbol_names(system: System) -> dict[sp.Symbol, str]:
         names.update({sym: f"{head}_{{{i}}}" for i, sym in enumerate(symbols, 1)})
     for link in system.vehicle.links:
         names[sp.Symbol(f"S_{link.name}")] = f"S_{{{link.name}}}"
+        names.update(_travel_names(link))
     for k, xi in system.positions.items():
         names[xi] = rf"\xi_{{{k}}}"
     for k, f in system.static_loads.items():
         names[f] = f"f_{{c{k}}}"
     return names
+
+
+def _travel(link: Link) -> tuple[sp.Symbol, sp.Symbol]:
+    """Symbols for a link's compression from the static position and its rate, to print its
+    components' force law in."""
+    return sp.Symbol(f"d_{link.name}"), sp.Symbol(f"dd_{link.name}")
+
+
+def _travel_names(link: Link) -> dict[sp.Symbol, str]:
+    """LaTeX for the symbols of a link beyond today's linear one: its travel and its kink
+    flags (`\\sigma_{s1,stop}`)."""
+    if linear(link.parts):
+        return {}
+    d, d_dot = _travel(link)
+    names = {d: f"d_{{{link.name}}}", d_dot: rf"\dot{{d}}_{{{link.name}}}"}
+    for part in link.parts:
+        for flag in part.switches(d, d_dot):
+            kind = flag.name.removeprefix(f"kink_{link.name}_").replace("_", r"\_")
+            names[flag] = rf"\sigma_{{{link.name},\mathrm{{{kind}}}}}"
+    return names
+
+
+def _components(system: System, show) -> list[tuple[str, str]]:
+    """Each link beyond a linear spring and damper: its compression from the static position,
+    its force law there and when each of its kinks is on."""
+    out = []
+    for link in system.vehicle.links:
+        if linear(link.parts):
+            continue
+        d, d_dot = _travel(link)
+        moved = link_travel(system, link)
+        force = sp.Add(sp.Symbol(f"S_{link.name}"), *(p.force(d, d_dot) for p in link.parts))
+        kinks = [rf"{show(flag)} = 1 \text{{ while }} {show(f)} > 0 \text{{, else }} 0"
+                 for p in link.parts for flag, f in p.switches(d, d_dot).items()]
+        text = r",\quad ".join([f"{show(d)} = {show(moved.d)}",
+                                f"F_{{{link.name}}} = {show(force)}", *kinks])
+        out.append((f"Link {link.name}: " + ", ".join(p.name.replace("_", " ")
+                                                      for p in link.parts), text))
+    return out
 
 
 def _parameter_latex(name: str) -> str:
@@ -98,6 +141,7 @@ def blocks(system: System, eqs: tuple[Equation, ...],
     out = [("Kinetic energy", "E_k = " + show(system.Ek)),
            ("Potential energy", "E_p = " + show(system.Ep)),
            ("Rayleigh dissipation", "D = " + show(system.D))]
+    out += _components(system, show)
     for joint in system.vehicle.joints:
         follower = joint.follow.body
         out.append((f"Joint {joint.name} (the bounce of body {follower} is not a coordinate)",

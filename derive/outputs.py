@@ -14,7 +14,8 @@ from collections import Counter
 
 import sympy as sp
 
-from derive.description import Vehicle
+from derive.components import Travel, travel
+from derive.description import Link, Vehicle
 from derive.energies import contact_height
 from derive.kinematics import bounce, ddt, point_height
 from derive.lagrange import Equation
@@ -63,6 +64,24 @@ def would_be_forces(system: System) -> dict[str, sp.Expr]:
     return out
 
 
+def link_travel(system: System, link: Link) -> Travel:
+    """A link's compression from the static position (m) and its rate (m/s)."""
+    vehicle = system.vehicle
+    return travel(point_height(vehicle, link.lower), point_height(vehicle, link.upper),
+                  system.rate)
+
+
+def kink_functions(system: System) -> dict[sp.Symbol, sp.Expr]:
+    """Every kink's flag and switch function (derive.components), link by link: continuous
+    functions of the state whose zeros are where the links' force laws switch."""
+    out = {}
+    for link in system.vehicle.links:
+        moved = link_travel(system, link)
+        for part in link.parts:
+            out.update(part.switches(moved.d, moved.d_dot))
+    return out
+
+
 def outputs(system: System, eqs: tuple[Equation, ...], statics: Statics) -> Reported:
     """Name -> expression, in the order the runtime reports them (SI units)."""
     vehicle = system.vehicle
@@ -78,9 +97,9 @@ def outputs(system: System, eqs: tuple[Equation, ...], statics: Statics) -> Repo
         out.add(f"F_c{k.name}", force, "N", "contact_force", f"f_c{k.name}")
     seats = _seat_links(vehicle)
     for link in vehicle.links:
-        squeeze = point_height(vehicle, link.lower) - point_height(vehicle, link.upper)
-        out.add(f"F_{link.name}", (statics.forces[f"S_{link.name}"] + link.k * squeeze
-                                   + link.c * system.rate(squeeze)),
+        moved = link_travel(system, link)
+        out.add(f"F_{link.name}", sp.Add(statics.forces[f"S_{link.name}"],
+                                         *(p.force(moved.d, moved.d_dot) for p in link.parts)),
                 "N", "seat_force" if link.name in seats else "suspension_force",
                 f"S_{link.name}")
     if vehicle.body is not None:

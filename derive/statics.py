@@ -57,7 +57,7 @@ def static_forces(system: System) -> Statics:
     for link in vehicle.links:
         names.append(f"S_{link.name}")
         squeezes.append(point_height(vehicle, link.lower) - point_height(vehicle, link.upper))
-        stiffness.append(link.k)
+        stiffness.append(link.stiffness)
     for contact in vehicle.contacts:
         if contact.wheel is not None:
             names.append(f"f_c{contact.name}")

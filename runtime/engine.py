@@ -7,7 +7,8 @@ direction and its initial state; the bridge its modes (`runtime.modal`). Filters
 the ride-comfort weightings of `runtime.ride`) may ride along. The run's state is every
 vehicle's state in turn, then the bridge's `eta`, then `eta'`, then each filter's; its outputs
 every vehicle's, then the bridge's, then each filter's. With `lift_off` the tires are
-one-sided (runtime.liftoff): the engines find where each wheel lifts off and touches down.
+one-sided (runtime.liftoff): the engines find where each wheel lifts off and touches down;
+in every run they find where a link's kink switches (a bump stop, an asymmetric damper).
 """
 
 from __future__ import annotations
@@ -53,6 +54,17 @@ class VehicleRun:
     def n_tires(self) -> int:
         """Its contacts that can lift off (runtime.liftoff.tires)."""
         return len(liftoff.tires(self.model))
+
+    @cached_property
+    def n_kinks(self) -> int:
+        """Its links' kinks (runtime.liftoff.kinks), whose flags follow the tires'."""
+        return len(liftoff.kinks(self.model))
+
+    @property
+    def rest_flags(self) -> np.ndarray:
+        """Its switches' flags at rest: every tire touching, every kink on its side 0 (a stop
+        open, a damper in rebound)."""
+        return np.concatenate([np.ones(self.n_tires), np.zeros(self.n_kinks)])
 
 
 @dataclass(frozen=True)
@@ -110,9 +122,15 @@ class Case:
 
     @property
     def switch_room(self) -> int:
-        """How many tire switches a lift-off run logs at most: one per tire and step (more
-        is a contact that chatters); none without lift-off."""
-        return sum(v.n_tires for v in self.vehicles) * (self.n_steps + 1) if self.lift_off else 0
+        """How many switches a run logs at most: one per switch and step (more is a contact
+        or a kink that chatters); the tires' only with lift-off."""
+        per_step = sum(v.n_kinks + v.n_tires * self.lift_off for v in self.vehicles)
+        return per_step * (self.n_steps + 1)
+
+    @property
+    def switching(self) -> bool:
+        """Whether the engines look for switches: lift-off, or a link with a kink."""
+        return self.lift_off or any(v.n_kinks for v in self.vehicles)
 
     def state_at(self) -> list[int]:
         """Where each vehicle's state starts in the run's state."""
@@ -149,8 +167,8 @@ class Integration:
     peaks: np.ndarray            # outputs x (max, t_max, min, t_min)
     dips: np.ndarray             # times each output went below zero
     final: np.ndarray | None = None   # the state at the end of the run
-    # lift-off: each tire switch, rows t (s), tire (among the run's, vehicle by vehicle),
-    # touch flag after (0: lift-off, 1: touchdown)
+    # each switch, rows t (s), switch (among the run's, vehicle by vehicle: its tires, then
+    # its kinks), flag after (a tire: 0 lift-off, 1 touchdown; a kink: its side)
     switches: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
@@ -225,8 +243,8 @@ def advance(rate, t: float, end: float, dt: float, x: np.ndarray, k1: np.ndarray
 
 def contact_data(vehicle: VehicleRun, bridge: BridgeModes, road: SampledRoad | None,
                  t: float, touch: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The contact data `s` (mode shapes, slopes, positions, on-bridge flags, the tires'
-    `touch` flags, every tire touching by default, speed, acceleration forward; the
+    """The contact data `s` (mode shapes, slopes, positions, on-bridge flags, the switches'
+    flags `touch`, the vehicle's rest flags by default, speed, acceleration forward; the
     manifest's `contact_data` order) and the road inputs `r` of one vehicle at t."""
     _, speed, accel = vehicle.motion(t)
     xi = vehicle.positions(t)
@@ -234,7 +252,7 @@ def contact_data(vehicle: VehicleRun, bridge: BridgeModes, road: SampledRoad | N
     phi = np.concatenate([shape for shape, _ in shapes])
     dphi = np.concatenate([slope for _, slope in shapes])
     on = ((bridge.x_left <= xi) & (xi <= bridge.x_right)).astype(float)
-    touch = np.ones(vehicle.n_tires) if touch is None else touch
+    touch = vehicle.rest_flags if touch is None else touch
     return (np.concatenate([phi, dphi, xi, on, touch, [speed, vehicle.direction * accel]]),
             road_inputs(road, xi))
 
@@ -256,20 +274,25 @@ def weigh(case: Case, x: np.ndarray, dx: np.ndarray, y: np.ndarray | None) -> No
             y[out] = a
 
 
-def tire_flags(case: Case) -> tuple[np.ndarray, list[np.ndarray]]:
-    """Every tire's touch flag in the run (1: touching), and each vehicle's share, a view."""
-    touch = np.ones(sum(v.n_tires for v in case.vehicles))
-    ends = np.cumsum([0] + [v.n_tires for v in case.vehicles])
-    return touch, [touch[a:b] for a, b in pairwise(ends)]
+def switch_flags(case: Case) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, np.ndarray]:
+    """Every switch's flag in the run (vehicle by vehicle, its tires then its kinks), each
+    vehicle's share (a view), which of them switch (a tire with lift-off only) and which
+    are kinks."""
+    touch = np.concatenate([v.rest_flags for v in case.vehicles])
+    kink = np.concatenate([np.arange(v.n_tires + v.n_kinks) >= v.n_tires
+                           for v in case.vehicles])
+    ends = np.cumsum([0] + [v.n_tires + v.n_kinks for v in case.vehicles])
+    return touch, [touch[a:b] for a, b in pairwise(ends)], kink | case.lift_off, kink
 
 
 def would_be_forces(case: Case, flags: list[np.ndarray], t: float,
                     x: np.ndarray) -> np.ndarray:
-    """Every tire's would-be force `P` (N, vbi_touch) at (t, x), vehicle by vehicle."""
+    """Every switch function (a tire's would-be force `P`, N; a kink's; vbi_touch) at
+    (t, x), vehicle by vehicle."""
     e = x[case.bridge_at:case.bridge_at + 2 * case.bridge.n_modes]
     out = []
     for vehicle, at, touch in zip(case.vehicles, case.state_at(), flags, strict=True):
-        if not vehicle.n_tires:
+        if not vehicle.n_tires + vehicle.n_kinks:
             continue
         s, r = contact_data(vehicle, case.bridge, case.road, t, touch)
         f = vehicle.model.function
@@ -285,7 +308,7 @@ def integrate(case: Case, dt: float, keep_series: bool) -> Integration:
     bridge, n, at_e = case.bridge, case.bridge.n_modes, case.bridge_at
     starts, outs = case.state_at(), case.output_at()
     at_yb = case.n_y - len(case.filters) - len(bridge.outputs)
-    touch, flags = tire_flags(case)
+    touch, flags, active, kink = switch_flags(case)
 
     def evaluate(t: float, x: np.ndarray, report: bool = False):
         e = x[at_e:at_e + 2 * n]
@@ -321,17 +344,17 @@ def integrate(case: Case, dt: float, keep_series: bool) -> Integration:
     states = np.empty((case.n_steps + 1, len(x)))
     outputs = np.empty((case.n_steps + 1, case.n_y))
     log: list[tuple[float, float, float]] = []
-    if case.lift_off:  # a tire already pulling at the start starts flying
+    if case.switching:
         force = forces(0.0, x)
-        liftoff.switch(touch, force, 0.0, log, case.switch_room)
+        liftoff.start(touch, active, kink, force, log, case.switch_room)
     for step in range(case.n_steps + 1):
         t = step * dt
         k1, outputs[step] = evaluate(t, x, report=True)
         states[step] = x
         if step == case.n_steps:
             break
-        if case.lift_off:
-            x, force = liftoff.advance_switching(substeps, rate, forces, touch, t,
+        if case.switching:
+            x, force = liftoff.advance_switching(substeps, rate, forces, touch, active, t,
                                                  (step + 1) * dt, dt, x, k1, force, log,
                                                  case.switch_room)
         else:

@@ -6,7 +6,8 @@ a GCC vector of `W` doubles (runtime/lanes.h). CasADi's C reads an argument as
 `arg[i]? arg[i][j] : 0`, which a vector cannot take (the 0 is an int), and guards each result
 with `if (res[i]!=0)`: the lane versions are given every argument and result, so both go.
 Anything else than plain arithmetic in those functions (math functions, comparisons,
-conditionals) leaves the model without lanes: its runs take the single-lane loop.
+conditionals) leaves the model without lanes: its runs take the single-lane loop; so do
+the links' kinks (runtime.liftoff.kinks), whose switches the lanes do not look for.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import tempfile
 from functools import cache
 from pathlib import Path
 
-from runtime.model import cache_root
+from runtime.liftoff import kinks
+from runtime.model import cache_root, load_model
 
 ENVIRONMENT = "VBI_LANES"   # "0": every run on the single-lane loop
 # The instruction sets the lanes are built for, widest first: (name in /proc/cpuinfo and in
@@ -102,8 +104,10 @@ def translate(model_c: str) -> str | None:
 
 def model_header(folder: Path) -> Path | None:
     """The lane functions of the model in `folder`, written once into the cache (a folder of
-    its own, for the include path); None when the machine or the model has no lanes."""
-    if not flags():
+    its own, for the include path); None when the machine or the model has no lanes. A model
+    whose links have kinks (a bump stop, an asymmetric damper) has none: the lanes do not
+    split their steps at switches, so its runs take the single-lane loop."""
+    if not flags() or kinks(load_model(folder)):
         return None
     text = translate((folder / "model.c").read_text())
     if text is None:

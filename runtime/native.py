@@ -423,7 +423,7 @@ def _prepare(case: Case, dt: float,
         vehicles[i] = _filled(_Vehicle, model=ctypes.pointer(table), p=_array(v.p, held),
                               direction=v.direction, segments=_array(v.segments, held),
                               n_segments=len(v.segments), state_at=state_at,
-                              output_at=output_at)
+                              output_at=output_at, n_tires=v.n_tires)
     held.append(vehicles)
     states = np.empty((n_steps + 1, n_x)) if keep_series else None
     outputs = np.empty((n_steps + 1, n_y)) if keep_series else None

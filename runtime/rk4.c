@@ -32,6 +32,12 @@
  * on from there; the earliest event first, as often as events come. The force is zero at
  * both events, so the state derivative is continuous there but not its own derivative: RK4
  * across one would fall to second order, split at it keeps its fourth.
+ *
+ * A link's kinks (derive/components.py: a bump stop engaging, an asymmetric damper turning
+ * from compression to rebound) are switches of the same kind, in every run: each has a flag
+ * in s after the tires' and a switch function out of vbi_touch after their P, and flips
+ * where its function crosses zero, the step split there. The kinks' flags start on the side
+ * of the state at t = 0 (a stop with a gap is open, a damper's side is its initial speed's).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -42,9 +48,9 @@
 
 /* One vehicle's share of the workspace. The contact data s are laid out as the model's
  * manifest says: phi_i at each contact (K x n), their slopes (K x n), the K positions, the
- * K on-bridge flags (1 or 0), the touch flags of its n_touch tires (1: touching, 0: flying;
- * only the switching changes them), the speed u' (m/s, signed), the acceleration forward
- * (m/s^2). */
+ * K on-bridge flags (1 or 0), the flags of its n_touch switches (its tires' touch flags, 1:
+ * touching, 0: flying, then its kinks'; only the switching changes them), the speed u' (m/s,
+ * signed), the acceleration forward (m/s^2). */
 typedef struct {
     const vbi_vehicle *v;
     const vbi_model *m;
@@ -59,9 +65,9 @@ typedef struct {
     double *sin_shift;
     long *element;        /* tabulated bridge: the node interval each contact was last in */
     long segment;         /* the motion segment last used */
-    double *touch;        /* lift-off: its tires' touch flags, in s */
-    long tire_at;         /* where its tires start among the run's */
-    double *force;        /* its tires' would-be forces P (N) as last evaluated */
+    double *touch;        /* its tires' touch flags and its kinks' flags, in s */
+    long tire_at;         /* where its switches start among the run's */
+    double *force;        /* its switch functions (P, N; a kink's) as last evaluated */
     double *force0;       /* at the start of the interval being integrated */
     double *force1;       /* at its end */
 } vehicle_space;
@@ -336,7 +342,8 @@ static int advance(vbi_run *run, workspace *ws, double t, double end, double *x)
     return status;
 }
 
-/* Every tire's would-be force P (N) at (t, x) into its vehicle's force. */
+/* Every switch function (a tire's would-be force P, N; a kink's) at (t, x) into its
+ * vehicle's force. */
 static int would_be_forces(vbi_run *run, workspace *ws, double t, const double *x) {
     if (at_time(run, ws, t)) return VBI_MODEL_FAILED;
     for (long i = 0; i < run->n_vehicles; ++i) {
@@ -355,10 +362,15 @@ static int would_be_forces(vbi_run *run, workspace *ws, double t, const double *
     return VBI_OK;
 }
 
-/* How far tire j of vs is from its event, by the force P: positive while it stays in its
- * mode (touching: P; flying: -P), below zero once it has crossed. */
+/* How far switch j of vs is from its event, by its function: positive while it stays in
+ * its mode (flag 1: the function; flag 0: minus it), below zero once it has crossed. */
 static double margin(const vehicle_space *vs, const double *force, long j) {
     return vs->touch[j] > 0.5 ? force[j] : -force[j];
+}
+
+/* Whether switch j of vs switches in this run: a kink always, a tire with lift_off. */
+static int switches(const vbi_run *run, const vehicle_space *vs, long j) {
+    return j >= vs->v->n_tires || run->lift_off;
 }
 
 /* The state at `to` from the interval's start (t0, ws->x0), a fresh substep, into ws->xt. */
@@ -368,7 +380,7 @@ static int trial(vbi_run *run, workspace *ws, double t0, double to) {
     return advance(run, ws, t0, to, ws->xt);
 }
 
-/* When tire j of vs crosses over (t0, end], its margin fa >= 0 at t0 and fb < 0 at end:
+/* When switch j of vs crosses over (t0, end], its margin fa >= 0 at t0 and fb < 0 at end:
  * Illinois' regula falsi to 1e-12 dt (or to adjacent doubles); the time returned is on the
  * crossed side. */
 static int event_time(vbi_run *run, workspace *ws, vehicle_space *vs, long j, double t0,
@@ -410,14 +422,14 @@ static int log_switch(vbi_run *run, double t, long tire, double touch) {
     return VBI_OK;
 }
 
-/* Switch every tire whose margin by its vehicle's force is below zero, at t; the contact
- * data (the touch flags in s) change, so what was made of them is made again. */
-static int switch_tires(vbi_run *run, workspace *ws, double t) {
+/* Flip every switch whose margin by its vehicle's force is below zero, at t; the contact
+ * data (the flags in s) change, so what was made of them is made again. */
+static int switch_flags(vbi_run *run, workspace *ws, double t) {
     int status;
     for (long i = 0; i < run->n_vehicles; ++i) {
         vehicle_space *vs = &ws->vs[i];
         for (long j = 0; j < vs->m->n_touch; ++j) {
-            if (margin(vs, vs->force, j) >= 0) continue;
+            if (!switches(run, vs, j) || margin(vs, vs->force, j) >= 0) continue;
             vs->touch[j] = vs->touch[j] > 0.5 ? 0.0 : 1.0;
             if ((status = log_switch(run, t, vs->tire_at + j, vs->touch[j]))) return status;
         }
@@ -427,7 +439,7 @@ static int switch_tires(vbi_run *run, workspace *ws, double t) {
     return VBI_OK;
 }
 
-/* From t to end as advance does, each tire switching where its would-be force crosses zero;
+/* From t to end as advance does, each switch flipping where its function crosses zero;
  * k1 at (t, x) is already known and every vehicle's force0 holds P there. */
 static int advance_switching(vbi_run *run, workspace *ws, double t, double end, double *x) {
     const size_t size = sizeof(double) * (size_t)ws->n_x;
@@ -447,7 +459,7 @@ static int advance_switching(vbi_run *run, workspace *ws, double t, double end, 
             for (long j = 0; j < vs->m->n_touch; ++j) {
                 const double fb = margin(vs, vs->force1, j);
                 double when;
-                if (fb >= 0) continue;
+                if (!switches(run, vs, j) || fb >= 0) continue;
                 status = event_time(run, ws, vs, j, t, end, margin(vs, vs->force0, j), fb, &when);
                 if (status) return status;
                 first = fmin(first, when);
@@ -460,7 +472,7 @@ static int advance_switching(vbi_run *run, workspace *ws, double t, double end, 
             return VBI_OK;
         }
         if ((status = trial(run, ws, t, first)) || (status = would_be_forces(run, ws, first, ws->xt))
-            || (status = switch_tires(run, ws, first)))
+            || (status = switch_flags(run, ws, first)))
             return status;
         memcpy(x, ws->xt, size);
         t = first;
@@ -468,11 +480,25 @@ static int advance_switching(vbi_run *run, workspace *ws, double t, double end, 
     }
 }
 
-/* Lift-off at the start: a tire whose would-be force is already below zero starts flying
- * (a lift-off at t = 0); every vehicle's force0 then holds P at the start. */
-static int start_tires(vbi_run *run, workspace *ws, const double *x) {
+/* The switches at the start: each kink on the side of its function at t = 0 (0 where it is
+ * zero), not logged; with lift_off, a tire whose would-be force is already below zero starts
+ * flying (a lift-off at t = 0). Every vehicle's force0 then holds its functions there. */
+static int start_switches(vbi_run *run, workspace *ws, const double *x) {
     int status = would_be_forces(run, ws, 0.0, x);
-    return status ? status : switch_tires(run, ws, 0.0);
+    for (long i = 0; !status && i < run->n_vehicles; ++i) {
+        vehicle_space *vs = &ws->vs[i];
+        for (long j = vs->v->n_tires; j < vs->m->n_touch; ++j)
+            vs->touch[j] = vs->force[j] > 0 ? 1.0 : 0.0;
+    }
+    return status ? status : switch_flags(run, ws, 0.0);
+}
+
+/* Whether a run has switches: lift-off, or a vehicle with a kink. */
+static int switching(const vbi_run *run) {
+    long kinks = 0;
+    for (long i = 0; i < run->n_vehicles; ++i)
+        kinks += run->vehicles[i].model->n_touch - run->vehicles[i].n_tires;
+    return run->lift_off || kinks > 0;
 }
 
 /* Keep the state and outputs of a step: its series row, its peaks, its dips below zero. */
@@ -521,7 +547,8 @@ int vbi_integrate(vbi_run *run) {
     memcpy(x, run->x_init, sizeof(double) * (size_t)ws.n_x);
     const double dt = run->dt;
     run->n_switches = 0;
-    if (run->lift_off) status = start_tires(run, &ws, x);
+    const int switched = switching(run);
+    if (switched) status = start_switches(run, &ws, x);
     for (long step = 0; !status && step <= run->n_steps; ++step) {
         const double t = (double)step * dt;
         status = evaluate(run, &ws, t, x, ws.k1, ws.y);
@@ -529,8 +556,7 @@ int vbi_integrate(vbi_run *run) {
         record(run, &ws, step, t, x, last);
         if (step == run->n_steps) break;
         const double end = (double)(step + 1) * dt;
-        status = run->lift_off ? advance_switching(run, &ws, t, end, x)
-                               : advance(run, &ws, t, end, x);
+        status = switched ? advance_switching(run, &ws, t, end, x) : advance(run, &ws, t, end, x);
         if (status == VBI_NOT_FINITE) run->fail_t = end;
         if (status) break;
     }

@@ -27,7 +27,8 @@ typedef struct {
     vbi_function time;    /* vbi_time(p, k, s) -> g: what depends on the contact data alone */
     vbi_function fg;      /* vbi_fg(xv, e, r, p, s, k, g) -> (xv', Q) */
     vbi_function fyg;     /* vbi_fyg(xv, e, r, p, s, k, g) -> (xv', Q, y) */
-    vbi_function touch;   /* vbi_touch(xv, e, r, p, s, k, g) -> P: each tire's would-be force */
+    vbi_function touch;   /* vbi_touch(xv, e, r, p, s, k, g) -> P: each tire's would-be force,
+                           * then each link kink's switch function */
     vbi_work pre_work;
     vbi_work cnst_work;
     vbi_work time_work;
@@ -41,7 +42,9 @@ typedef struct {
     long n_c;             /* constants: static forces, then the K contact offsets */
     long n_pre;           /* parameter-only subexpressions */
     long n_g;             /* contact-data-only subexpressions */
-    long n_touch;         /* tires (contacts with a wheel): their touch flags in s, their P */
+    long n_touch;         /* switches: the tires (contacts with a wheel), then the links'
+                           * kinks (a bump stop, an asymmetric damper); their flags in s,
+                           * their switch functions out of touch */
     long n_p;             /* parameters */
     long lanes;           /* W, the lanes of the functions below; 0: the model has none */
     vbi_function lane_time;   /* vbi_time, vbi_fg and vbi_fyg over W runs side by side: */
@@ -69,6 +72,9 @@ typedef struct {
     long n_segments;
     long state_at;            /* where its n_xv states start in the run's state */
     long output_at;           /* where its n_y outputs start in the run's outputs */
+    long n_tires;             /* the first n_tires of its model's n_touch switches are its
+                               * tires', which switch with lift_off only; the others are its
+                               * links' kinks, which switch in every run */
 } vbi_vehicle;
 
 /* The bridge in n modes, each with the equation N_i eta_i'' + C_i eta_i' + Pi_i eta_i = Q_i,
@@ -131,9 +137,9 @@ typedef struct {
     long fail_i;          /* index of that state in the run's state */
     long lift_off;        /* 0: the tires never leave the road (bilateral, the paper's);
                            * 1: a tire pushes but never pulls, its wheel flies while P < 0 */
-    double *switches;     /* lift_off: n_switch_max x 3, each tire switch in time order: t (s),
-                           * the tire's index among the run's (every vehicle's in turn), its
-                           * touch flag after (0: lift-off, 1: touchdown) */
+    double *switches;     /* n_switch_max x 3, each switch in time order: t (s), its index
+                           * among the run's (every vehicle's n_touch in turn), its flag after
+                           * (a tire: 0 lift-off, 1 touchdown; a kink: its side) */
     long n_switch_max;
     long n_switches;      /* switches logged */
 } vbi_run;
@@ -144,8 +150,8 @@ typedef enum {
     VBI_NOT_FINITE = 1,   /* a state became infinite or NaN: see fail_t and fail_i */
     VBI_NO_MEMORY = 2,    /* a workspace could not be allocated */
     VBI_MODEL_FAILED = 3, /* an emitted model function returned an error */
-    VBI_CHATTER = 4       /* lift_off: more tire switches than the log holds, the last at
-                           * fail_t: the contact chatters */
+    VBI_CHATTER = 4       /* more switches than the log holds, the last at fail_t: a
+                           * contact or a link's kink chatters */
 } vbi_status;
 
 /* The statuses travel as int, not vbi_status: the size of an enum type is the compiler's

@@ -1,5 +1,7 @@
-"""What an engineer checks first about a vehicle: its parameters, its static axle loads and
-its undamped natural frequencies on a rigid road, from the derived model alone (SI units).
+"""What an engineer checks first about a vehicle: its parameters, its static axle loads,
+its links' components beyond a linear spring and damper (bump stops, asymmetric dampers,
+progressive springs, derive/components.py) and its undamped natural frequencies on a rigid
+road, about the static position (stops open), from the derived model alone (SI units).
 """
 
 from __future__ import annotations
@@ -23,6 +25,31 @@ def rigid_road_matrices(model: Model, values: dict[str, float]) -> tuple[np.ndar
                                       vector(model, values), off_bridge, any_bridge)
     M, _, K, _ = (np.asarray(m, dtype=float) for m in mats)
     return M[:n_v, :n_v], K[:n_v, :n_v]
+
+
+# Each component's force law about the static position (d: the link's compression from
+# there, d' its rate) and the units of its values, as `vbi vehicle` shows them.
+LAWS = {"spring": "k d", "progressive_spring": "k d + k3 d^3", "damper": "c d'",
+        "asymmetric_damper": "c d', c: compression while d' > 0, else rebound",
+        "bump_stop": "k (d - gap) while d > gap, else 0",
+        "rebound_stop": "k (d + gap) while -d > gap, else 0"}
+UNITS = {"k": "N/m", "k3": "N/m^3", "c": "N s/m", "compression": "N s/m",
+         "rebound": "N s/m", "gap": "m"}
+
+
+def components(constants: dict[str, float]) -> dict[str, list[dict]]:
+    """Link -> its components with their values, from the constants named
+    `<component>.<link>.<key>` (only links beyond a linear spring and damper have them)."""
+    out: dict[str, list[dict]] = {}
+    for name, value in constants.items():
+        if name.count(".") != 2:
+            continue
+        kind, link, key = name.split(".")
+        parts = out.setdefault(link, [])
+        if not parts or parts[-1]["component"] != kind:
+            parts.append({"component": kind, "law": LAWS[kind]})
+        parts[-1][key] = value
+    return out
 
 
 def values_of(model: Model, values: dict[str, float]) -> dict[str, float]:
@@ -59,6 +86,7 @@ def describe(model: Model, values: dict[str, float]) -> dict:
             "axle_offsets": {k: constants[f"offset_{k}"] for k in model.contacts},
             "parameters": [{"name": p.name, "value": values[p.name], "unit": p.unit,
                             "text": p.text} for p in model.parameters if p.scope == "vehicle"],
+            "links": components(constants),
             "natural_frequencies": natural_frequencies(model, values)}
 
 
@@ -80,8 +108,15 @@ def card_text(card: dict) -> str:
     lines += ["", "static axle loads (N), axle offsets from the reference point (m):"]
     lines += [f"  axle {k:<3} {load:>12.1f}   at {card['axle_offsets'][k]:+8.3f}"
               for k, load in card["static_axle_loads"].items()]
+    width = max(map(len, LAWS.values()))
+    for link, parts in card["links"].items():
+        lines += ["", f"link {link}, about the static position (d its compression from there):"]
+        lines += [f"  {p['component'].replace('_', ' '):<19} {p['law']:<{width}}  " + ", ".join(
+            f"{key} {value:g} {UNITS[key]}" for key, value in p.items()
+            if key not in ("component", "law")) for p in parts]
     if card["natural_frequencies"]:
-        lines += ["", "undamped natural frequencies on a rigid road:"]
+        lines += ["", "undamped natural frequencies on a rigid road"
+                  + (" (stops open):" if card["links"] else ":")]
         lines += [f"  {i:>2}: {mode['f']:9.4f} Hz   (mostly {mode['dominant']})"
                   for i, mode in enumerate(card["natural_frequencies"], 1)]
     return "\n".join(lines)

@@ -1,0 +1,328 @@
+"""Link components beyond a linear spring and damper (derive/components.py): a quarter car with
+an asymmetric damper, a bump stop, a rebound stop and a progressive spring over a bump,
+against a piecewise solution written here from the force laws alone; RK4's order across the
+kinks; the C engine, the NumPy one and a batch (lanes where the machine has them) agree;
+malformed components are refused, naming the link and the key."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from runtime import cli, engine, lanes, liftoff, modal, native, params
+from runtime.engine import Case, VehicleRun
+from runtime.provision import model_for
+from runtime.road import SampledRoad
+
+G = 9.81            # m/s^2 (MODEL.md)
+SPEED = 10.0        # m/s
+START = -31.0       # m: where the wheel starts, on rigid road before the bridge
+BUMP = -30.0        # m: where the bump starts
+RAMP = 0.25         # m: up in one cubic piece this long, down in another
+HEIGHT = 0.05       # m
+SECONDS = 0.5       # s: over the bump and the body's first swings after it
+# The quarter car of vehicles/quarter.toml with stops: name -> value, unit, kind
+PARAMETERS = {"m_s": (1030.1, "kg", "mass"), "m_t1": (87.15, "kg", "mass"),
+              "k_s1": (66824.2, "N/m", "stiffness"), "k3_1": (4e6, "N/m^3", "stiffness"),
+              "c_c1": (700.0, "N s/m", "damping"), "c_r1": (2600.0, "N s/m", "damping"),
+              "gap_b1": (0.02, "m", "height"), "k_b1": (4e5, "N/m", "stiffness"),
+              "gap_r1": (0.008, "m", "height"), "k_r1": (2e5, "N/m", "stiffness"),
+              "k_t1": (101115.0, "N/m", "stiffness"), "c_t1": (14.6, "N s/m", "damping")}
+VALUES = {name: value for name, (value, _, _) in PARAMETERS.items()}
+
+LINK = """
+[[links]]
+name = "s1"
+lower = { body = "t1" }
+upper = { body = "s" }
+k = "k_s1"
+k3 = "k3_1"
+c = { compression = "c_c1", rebound = "c_r1" }
+stop = { gap = "gap_b1", k = "k_b1" }
+rebound_stop = { gap = "gap_r1", k = "k_r1" }
+"""
+
+
+def description(link: str = LINK) -> str:
+    """A quarter car whose one link is `link` (TOML)."""
+    params_toml = "\n".join(f'{name} = {{ value = {value!r}, unit = "{unit}", '
+                            f'kind = "{kind}", text = "{name}" }}'
+                            for name, (value, unit, kind) in PARAMETERS.items())
+    return f"""name = "qstop"
+title = "Quarter car with stops"
+body = "s"
+
+[parameters]
+{params_toml}
+
+[[bodies]]
+name = "s"
+mass = "m_s"
+
+[[bodies]]
+name = "t1"
+mass = "m_t1"
+{link}
+[[contacts]]
+name = "1"
+wheel = {{ body = "t1" }}
+k = "k_t1"
+c = "c_t1"
+"""
+
+
+@pytest.fixture(scope="module")
+def quarter(tmp_path_factory):
+    path = tmp_path_factory.mktemp("vehicle") / "qstop.toml"
+    path.write_text(description())
+    return model_for(str(path), 1)
+
+
+def bump(x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """The road's height (m) and slope (1): flat, up and down in two cubic pieces, flat."""
+    x = np.asarray(x, dtype=float)
+    up = np.clip((x - BUMP) / RAMP, 0.0, 1.0)
+    down = np.clip((x - BUMP - RAMP) / RAMP, 0.0, 1.0)
+    height = HEIGHT * (up * up * (3 - 2 * up) - down * down * (3 - 2 * down))
+    slope = HEIGHT * 6 * (up * (1 - up) - down * (1 - down)) / RAMP
+    return height, slope
+
+
+def bump_road() -> SampledRoad:
+    """The same road as the engines read it: samples every RAMP metres, so that each cubic
+    piece is the Hermite interpolant the engines take between samples."""
+    x = BUMP + RAMP * np.arange(-8, 400)
+    r, s = bump(x)
+    return SampledRoad(float(x[0]), RAMP, r, s)
+
+
+def road_kinks() -> tuple[float, ...]:
+    """When the wheel passes the pieces' ends, where the road's curvature jumps (s)."""
+    return tuple((BUMP + j * RAMP - START) / SPEED for j in range(3))
+
+
+def case_of(model, dt: float, seconds: float = SECONDS) -> Case:
+    values = params.resolve(model, {"v": SPEED})
+    bridge = modal.analytic(values["L"], values["E"], values["I"], values["mu"], values["c"],
+                            model.modes)
+    vehicle = VehicleRun(model, params.vector(model, values),
+                         np.array([[0.0, START, SPEED, 0.0]]), np.zeros(len(model.state)))
+    return Case((vehicle,), bridge, bump_road(), round(seconds / dt), road_kinks())
+
+
+# --- the reference: the force laws written out, solve_ivp between the switches ------------
+
+def link_force(d: float, d_dot: float, modes: list[bool]) -> float:
+    """The suspension's force beyond its static one (N, compression positive), in the modes
+    damper-in-compression, bump stop on, rebound stop on."""
+    v = VALUES
+    damping = v["c_c1"] if modes[0] else v["c_r1"]
+    force = v["k_s1"] * d + v["k3_1"] * d**3 + damping * d_dot
+    if modes[1]:
+        force += v["k_b1"] * (d - v["gap_b1"])
+    if modes[2]:
+        force -= v["k_r1"] * (-d - v["gap_r1"])
+    return force
+
+
+def switch_functions(Y) -> list[float]:
+    """d', d - gap of the bump stop, -d - gap of the rebound stop; d = y_t - y_s."""
+    d, d_dot = Y[1] - Y[0], Y[3] - Y[2]
+    return [d_dot, d - VALUES["gap_b1"], -d - VALUES["gap_r1"]]
+
+
+def reference(t: np.ndarray):
+    """Heights from static equilibrium (m) and the suspension force (N) at the times `t`,
+    and the switch times (s): the body and the wheel under the force laws, each piece solved
+    between the road's kinks and the switches. At the static position the static forces
+    (the suspension's m_s g, the tire's (m_s + m_t) g) hold the weights: they are left out
+    of the accelerations, where they would only leave rounding, and added to the force."""
+    v = VALUES
+    static_s = v["m_s"] * G
+
+    def rate(modes):
+        def f(time, Y):
+            r, slope = bump(START + SPEED * time)
+            link = link_force(Y[1] - Y[0], Y[3] - Y[2], modes)
+            tire = v["k_t1"] * (r - Y[1]) + v["c_t1"] * (slope * SPEED - Y[3])
+            return [Y[2], Y[3], link / v["m_s"], (tire - link) / v["m_t1"]]
+        return f
+
+    def event(j, on):
+        """Where switch j leaves its mode: its margin (the function in mode on, else minus
+        it) falls below zero; 1e-30 above, so that a function resting at zero (the damper
+        before the bump) is no crossing."""
+        def crossing(time, Y):
+            return (1.0 if on else -1.0) * switch_functions(Y)[j] + 1e-30
+        crossing.terminal, crossing.direction = True, -1.0
+        return crossing
+
+    modes, pieces, switches = [False, False, False], [], []
+    Y, at = np.zeros(4), 0.0
+    while at < t[-1]:
+        stop = min([k for k in road_kinks() if k > at + 1e-12] + [t[-1]])
+        events = [event(j, on) for j, on in enumerate(modes)]
+        sol = solve_ivp(rate(list(modes)), (at, stop), Y, method="DOP853", rtol=1e-12,
+                        atol=1e-14, dense_output=True, events=events)
+        pieces.append((at, sol.t[-1], sol.sol))
+        at, Y = sol.t[-1], sol.y[:, -1]
+        for j, times in enumerate(sol.t_events if sol.status == 1 else ()):
+            if len(times):
+                modes[j] = not modes[j]
+                switches.append((float(times[0]), j))
+    heights, force = np.empty((len(t), 2)), np.empty(len(t))
+    for i, time in enumerate(t):
+        Y = next(p[2] for p in reversed(pieces) if p[0] <= time <= p[1])(time)
+        heights[i] = Y[:2]
+        d, d_dot = Y[1] - Y[0], Y[3] - Y[2]
+        on = [d_dot > 0, d > v["gap_b1"], -d > v["gap_r1"]]
+        force[i] = static_s + link_force(d, d_dot, on)
+    return heights, force, switches
+
+
+def run(case: Case, dt: float, name: str = "c") -> engine.Integration:
+    return (native.integrate if name == "c" else engine.integrate)(case, dt, True)
+
+
+# --- tests ------------------------------------------------------------------------------
+
+def test_over_a_bump_the_motion_and_the_switches_match_the_piecewise_solution(quarter):
+    """Every kink switches on the way (the damper both ways, both stops on and off): the
+    switch times, the heights and the suspension force agree with the reference to 1e-6."""
+    dt, every = 1e-4, 5   # the reference compared at every fifth step
+    case = case_of(quarter, dt, 0.3)
+    got = run(case, dt)
+    t = dt * np.arange(0, case.n_steps + 1, every)
+    heights, force, switches = reference(t)
+    kinds = {j for _, j in switches}
+    assert kinds == {0, 1, 2} and len(switches) >= 5, switches
+    order = liftoff.kinks(quarter)
+    assert order == ["kink_s1_damper", "kink_s1_stop", "kink_s1_rebound_stop"]
+    # the switches logged after the tire's place (1 + j), in time order, as the reference's
+    assert got.switches[:, 1].astype(int).tolist() == [1 + j for _, j in switches]
+    np.testing.assert_allclose(got.switches[:, 0], [s for s, _ in switches], rtol=0,
+                               atol=1e-6 * t[-1])
+    y = got.states[::every, [quarter.state.index("y_s"), quarter.state.index("y_t1")]]
+    scale = np.abs(heights).max(axis=0)
+    assert (np.abs(y - heights).max(axis=0) < 1e-6 * scale).all()
+    F_s = got.outputs[::every, quarter.outputs.index("F_s1")]
+    assert np.abs(F_s - force).max() < 1e-6 * np.abs(force).max()
+
+
+def final_errors(model, dts, reference_dt: float, name: str = "c",
+                 seconds: float = SECONDS) -> list[float]:
+    """The vehicle's state at the end of the run, against one at `reference_dt` in C."""
+    best = run(case_of(model, reference_dt, seconds), reference_dt).final
+    return [np.abs(run(case_of(model, dt, seconds), dt, name).final - best)[:4].max()
+            for dt in dts]
+
+
+def test_rk4_keeps_its_fourth_order_across_the_switches(quarter):
+    dts = (1e-3, 5e-4, 2.5e-4)
+    errors = final_errors(quarter, dts, dts[-1] / 8)
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert all(13 < r < 19 for r in ratios), (errors, ratios)
+
+
+def test_without_the_split_at_the_switches_the_error_is_hundreds_of_times_larger(
+        quarter, monkeypatch):
+    """Flipping a flag at the end of the step it crossed in keeps the wrong force law for
+    part of a step: at 0.5 ms the error is hundreds of times the split run's (RK4 falls to
+    a lower order; how much lower at a given step depends on where in its step each switch
+    falls)."""
+    dt, seconds = 5e-4, 0.2
+    split = final_errors(quarter, (dt,), dt / 8, seconds=seconds)[0]
+    monkeypatch.setattr(liftoff, "event_time", lambda margin, t0, end, fa, fb, dt: end)
+    unsplit = final_errors(quarter, (dt,), dt / 8, "python", seconds=seconds)[0]
+    assert unsplit > 100 * split, (split, unsplit)
+
+
+def test_c_numpy_and_a_batch_agree(quarter):
+    """The C engine and the NumPy one to 1e-9, their switch times to 1e-12 s; a batch of
+    runs (side by side in lanes where a model has them; one with kinks has none, so it
+    takes the single-lane loop) gives each run's bits."""
+    dt = 1e-3
+    case = case_of(quarter, dt, 0.25)
+    c, py = run(case, dt), run(case, dt, "python")
+    assert len(c.switches) >= 5
+    np.testing.assert_allclose(c.switches, py.switches, rtol=0, atol=1e-12)
+    scale = np.abs(c.states).max(axis=0) + 1e-300
+    assert (np.abs(c.states - py.states).max(axis=0) <= 1e-9 * scale).all()
+    assert lanes.model_header(quarter.folder.resolve()) is None
+    batch = native.integrate_many([case] * max(2, lanes.width()), dt, True)
+    for done in batch:
+        np.testing.assert_array_equal(done.states, c.states)
+        np.testing.assert_array_equal(done.switches, c.switches)
+
+
+def test_at_rest_the_stops_stay_open_and_the_static_loads_are_the_linear_ones(quarter):
+    """The components act about the static position: on a smooth road the car stays at
+    rest, the stops open; the static forces are the linear suspension's."""
+    values = params.resolve(quarter, {"v": SPEED})
+    dt = 1e-3
+    case = case_of(quarter, dt, 0.05)
+    case = Case(case.vehicles, case.bridge, None, case.n_steps)
+    got = run(case, dt)
+    assert not got.states[:, :4].any() and len(got.switches) == 0
+    constants = dict(zip(quarter.constants, np.asarray(quarter.function("vbi_const")(
+        params.vector(quarter, values))).ravel(), strict=True))
+    assert constants["S_s1"] == pytest.approx(VALUES["m_s"] * G, rel=1e-12)
+    assert constants["f_c1"] == pytest.approx((VALUES["m_s"] + VALUES["m_t1"]) * G, rel=1e-12)
+
+
+def test_the_card_and_the_equations_show_the_components(quarter, tmp_path, capsys):
+    path = tmp_path / "qstop.toml"
+    path.write_text(description())
+    assert cli.main(["vehicle", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "link s1, about the static position" in text
+    assert "bump stop           k (d - gap) while d > gap, else 0" in text
+    assert "gap 0.02 m, k 400000 N/m" in text
+    assert "compression 700 N s/m, rebound 2600 N s/m" in text
+    assert "(stops open)" in text
+    assert cli.main(["vehicle", str(path), "--json"]) == 0
+    card = json.loads(capsys.readouterr().out)
+    kinds = [p["component"] for p in card["links"]["s1"]]
+    assert kinds == ["progressive_spring", "asymmetric_damper", "bump_stop", "rebound_stop"]
+    # undamped frequencies about the static position: the linear springs alone
+    m_s, m_t, k_s, k_t = (VALUES[n] for n in ("m_s", "m_t1", "k_s1", "k_t1"))
+    K = np.array([[k_s, -k_s], [-k_s, k_s + k_t]])
+    expected = np.sqrt(np.linalg.eigvals(np.diag([1 / m_s, 1 / m_t]) @ K)) / (2 * np.pi)
+    found = [mode["f"] for mode in card["natural_frequencies"]]
+    np.testing.assert_allclose(found, np.sort(expected), rtol=1e-9)
+    eom = (quarter.folder / "EOM.md").read_text()
+    assert "## Link s1: progressive spring, asymmetric damper, bump stop, rebound stop" in eom
+    assert r"\sigma_{s1,\mathrm{rebound\_stop}} = 1 \text{ while }" in eom
+
+
+@pytest.mark.parametrize("link, words", [
+    (LINK.replace('stop = { gap = "gap_b1"', 'stop = { gapp = "gap_b1"'),
+     r"link s1 stop: unknown keys \['gapp'\]; allowed: gap, k"),
+    (LINK.replace('k3 = "k3_1"', 'k3 = "k3_1"\nbumper = 1'),
+     r"\[\[links\]\] 1: unknown keys \['bumper'\]"),
+    (LINK.replace('gap = "gap_b1"', 'gap = "-gap_b1"'),
+     r"link s1 stop gap is -0.02 at the description's values; it must be non-negative"),
+    (LINK.replace('gap = "gap_r1"', 'gap = "two centimetres"'),
+     r"link s1 rebound_stop gap 'two centimetres' is not an arithmetic expression"),
+    (LINK.replace('gap = "gap_b1"', "gap = true"),
+     r"link s1 stop gap must be an expression in quotes or a number, got bool"),
+    (LINK.replace('rebound = "c_r1"', 'rebound = "c_x"'),
+     r"link s1 c rebound 'c_x' uses the unknown name 'c_x'"),
+    (LINK.replace('k = "k_b1"', 'k = "0 * k_b1"'),
+     r"link s1 stop k is 0 at the description's values; it must be positive"),
+])
+def test_a_malformed_component_is_refused_naming_the_link_and_the_key(tmp_path, capsys,
+                                                                      link, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(description(link))
+    out = tmp_path / "out"
+    assert cli.main(["simulate", "--vehicle", str(path), "--modes", "1", "--speed", "10",
+                     "--no-plots", "--out", str(out)]) == 2
+    message = capsys.readouterr().err
+    assert f"vehicle file {path}" in message
+    assert re.search(words, message), message
+    assert not out.exists() or not any(out.iterdir())
