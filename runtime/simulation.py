@@ -38,6 +38,10 @@ RK4_LIMIT = 2.785
 # per half-wave of the highest mode; then rounds of finer instants around the highest peaks.
 SAMPLES_PER_SPAN = 32
 REFINE_ROUNDS, REFINE_PEAKS, REFINE_POINTS = 2, 3, 8
+# Between two samples (four a half-wave of the highest mode) the frequency can rise above the
+# sampled maximum by part of its swing over the crossing; a run whose sampled maximum is below
+# RK4's limit by this factor is stable without the refining rounds (most runs: dt omega ~ 0.5).
+REFINE_MARGIN = 1.5
 
 
 @dataclass(frozen=True)
@@ -183,12 +187,16 @@ def static_start(vehicle: VehicleRun, bridge: BridgeModes, road: SampledRoad | N
     return np.concatenate([q, np.zeros(n_v)])
 
 
-def state_jacobians(vehicle: VehicleRun, bridge: BridgeModes, times: np.ndarray) -> np.ndarray:
+def state_jacobians(vehicle: VehicleRun, bridge: BridgeModes, times: np.ndarray,
+                    engaged: bool = False) -> np.ndarray:
     """`d x' / d x` of the vehicle on the bridge at rest at each of `times` (s), stacked
     (times x states x states, 1/s): the model's matrices at every instant in one mapped
-    evaluation, its parameters and the bridge's modal data shared."""
+    evaluation, its parameters and the bridge's modal data shared. `engaged`: every link
+    kink on its flag-1 side (the stops engaged, a damper in compression), else at rest."""
     count = len(times)
     data = np.column_stack([_contact_data(vehicle, bridge, t)[0] for t in times])
+    if engaged:   # the kinks' flags come last before the speed and the acceleration
+        data[data.shape[0] - 2 - vehicle.n_kinks:-2] = 1.0
     mats = vehicle.model.function("vbi_mats").map(count)(
         np.zeros(2 * len(vehicle.model.contacts)), vehicle.p, data, _bridge_data(bridge))
     n = mats[0].shape[0]
@@ -198,6 +206,21 @@ def state_jacobians(vehicle: VehicleRun, bridge: BridgeModes, times: np.ndarray)
     upper = np.concatenate([np.zeros((count, n, n)), np.broadcast_to(np.eye(n), (count, n, n))],
                            axis=2)
     return np.concatenate([upper, -np.linalg.solve(M, np.concatenate([K, C], axis=2))], axis=1)
+
+
+def stiffest(vehicle: VehicleRun, bridge: BridgeModes,
+             times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The state Jacobians at `times` (s) and their highest frequencies (rad/s): with the
+    link kinks at rest and, where the vehicle has kinks, engaged too (a stiff bump stop), each
+    instant keeping the state of the two that rings faster."""
+    jacobians = state_jacobians(vehicle, bridge, times)
+    omegas = highest_frequencies(jacobians)
+    if vehicle.n_kinks:
+        other = state_jacobians(vehicle, bridge, times, engaged=True)
+        faster = highest_frequencies(other)
+        pick = faster > omegas
+        jacobians[pick], omegas[pick] = other[pick], faster[pick]
+    return jacobians, omegas
 
 
 def highest_frequencies(jacobians: np.ndarray) -> np.ndarray:
@@ -257,22 +280,24 @@ class Worst:
     positions: np.ndarray     # every axle's position then (m, bridge coordinate)
 
 
-def worst_instant(vehicle: VehicleRun, bridge: BridgeModes, t_end: float) -> Worst:
+def worst_instant(vehicle: VehicleRun, bridge: BridgeModes, t_end: float,
+                  enough: float = math.inf) -> Worst:
     """The highest frequency of the vehicle at rest on the bridge over [0, t_end] (s) of its
     motion: at crossing_samples, then REFINE_ROUNDS times at finer instants around the
-    highest peaks, each round shrinking the gap around them (REFINE_POINTS + 1) / 2-fold."""
+    highest peaks, each round shrinking the gap around them (REFINE_POINTS + 1) / 2-fold.
+    Where the sampled maximum is below `enough` (rad/s) by REFINE_MARGIN, it is returned as
+    it is: no refinement could take it to `enough`."""
     times = crossing_samples(vehicle, bridge, t_end)
-    jacobians = state_jacobians(vehicle, bridge, times)
-    omegas = highest_frequencies(jacobians)
-    for _ in range(REFINE_ROUNDS):
+    jacobians, omegas = stiffest(vehicle, bridge, times)
+    for _ in range(REFINE_ROUNDS if omegas.max() * REFINE_MARGIN > enough else 0):
         new = _finer(times, omegas)
         if not new.size:
             break
-        more = state_jacobians(vehicle, bridge, new)
+        more, faster = stiffest(vehicle, bridge, new)
         order = np.argsort(np.concatenate([times, new]), kind="stable")
         times = np.concatenate([times, new])[order]
         jacobians = np.concatenate([jacobians, more])[order]
-        omegas = np.concatenate([omegas, highest_frequencies(more)])[order]
+        omegas = np.concatenate([omegas, faster])[order]
     j = int(np.argmax(omegas))
     n_v = len(vehicle.model.manifest.vehicle_coordinates)
     n = n_v + bridge.n_modes
@@ -314,7 +339,7 @@ def check_dt(vehicle: VehicleRun, bridge: BridgeModes, t_end: float, dt: float,
     (s) of the vehicle's motion on the bridge (worst_instant), saying where that is and what
     dt or mode count would do; `subject` names the vehicle. Return the highest frequency
     (rad/s)."""
-    worst = worst_instant(vehicle, bridge, t_end)
+    worst = worst_instant(vehicle, bridge, t_end, enough=RK4_LIMIT / dt)
     omega = worst.omega
     if dt * omega <= RK4_LIMIT:
         return omega

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from runtime.bridge import load as load_bridge
 from runtime.model import committed, load_model
 from runtime.params import InputError, resolve, vector
 
+ROOT = Path(__file__).resolve().parent.parent
 DT = 1.1e-3
 # quarter (one axle, offset 0) with a tire 3000 times stiffer than its own on a 10 m deck of
 # 50 kg/m: the tire rings against the deck, the more so where the four modes' shapes add up
@@ -166,3 +168,29 @@ def test_route_and_traffic_refuse_the_same_place_as_a_crossing(tmp_path, quarter
         other_omega, other_x = shown(str(other.value))
         assert other_omega == pytest.approx(omega, rel=2e-4)
         assert other_x == pytest.approx(x, abs=0.05)
+
+
+def test_an_engaged_bump_stop_counts_in_the_limit(tmp_path, capsys):
+    """A stop 1e4 times stiffer than the tire engages only beyond its gap, so the car at rest
+    does not feel it; the check takes it engaged too. Engaged, the stop stiffens the link
+    between body and wheel to k_s1 + k_b1, and the car's highest frequency is the root of the
+    two-mass eigenproblem with that link and the tire (the deck and the dampers move it by
+    less than 1e-3): RK4's real-axis root over it, both computed here, is refused 2 % above
+    and passes 2 % below."""
+    from runtime import cli
+
+    text = (ROOT / "docs" / "examples" / "quarter_stops.toml").read_text()
+    k_b = 1e9
+    text = text.replace("value = 300000.0", f"value = {k_b!r}", 1)
+    assert str(k_b) in text
+    vehicle = tmp_path / "stiff_stop.toml"
+    vehicle.write_text(text.replace('name = "quarter_stops"', 'name = "stiff_stop"'))
+    k_link, k_t = 66824.2 + k_b, 101115.0
+    M = np.diag([1030.1, 87.15])
+    K = np.array([[k_link, -k_link], [-k_link, k_link + k_t]])
+    wheel = math.sqrt(np.linalg.eigvals(np.linalg.solve(M, K)).real.max())
+    limit = rk4_real_limit() / wheel
+    base = ["simulate", "--vehicle", str(vehicle), "--modes", "1", "--no-plots", "--after", "0"]
+    assert cli.main([*base, "--dt", f"{1.02 * limit!r}", "--out", str(tmp_path / "a")]) == 2
+    assert "beyond RK4's stability limit" in capsys.readouterr().err
+    assert cli.main([*base, "--dt", f"{0.98 * limit!r}", "--out", str(tmp_path / "b")]) == 0
