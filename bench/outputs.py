@@ -81,15 +81,20 @@ def _cells(a: str, b: str, where: str, faults: list[str]) -> None:
 def _csv(a: Path, b: Path, faults: list[str]) -> None:
     rows_a = list(csv.reader(a.read_text().splitlines()))
     rows_b = list(csv.reader(b.read_text().splitlines()))
-    if len(rows_a) != len(rows_b) or rows_a[:1] != rows_b[:1]:
-        faults.append(f"{a.name}: shape or header differs ({len(rows_a)} against {len(rows_b)} "
-                      "rows)")
+    if len(rows_a) != len(rows_b) or not rows_a:
+        faults.append(f"{a.name}: {len(rows_a)} against {len(rows_b)} rows")
         return
-    header = rows_a[0]
+    head_a, head_b = rows_a[0], rows_b[0]
+    for side, missing in (("first", set(head_b) - set(head_a)),
+                          ("second", set(head_a) - set(head_b))):
+        if missing:
+            faults.append(f"{a.name}: columns not in the {side}: {sorted(missing)}")
+    shared = [c for c in head_a if c in head_b and c not in SKIPPED]
+    where_a, where_b = ({c: i for i, c in enumerate(h)} for h in (head_a, head_b))
     for i, (ra, rb) in enumerate(zip(rows_a[1:], rows_b[1:], strict=True), start=2):
-        for column, ca, cb in zip(header, ra, rb, strict=False):
-            if column not in SKIPPED:
-                _cells(ca, cb, f"{a.name} line {i} {column}", faults)
+        for column in shared:
+            _cells(ra[where_a[column]], rb[where_b[column]], f"{a.name} line {i} {column}",
+                   faults)
 
 
 def _json(a, b, where: str, faults: list[str]) -> None:

@@ -1,10 +1,14 @@
-"""A crossing's load effects on its bridge: from a `simulation.Result` to `runtime.effects`.
+"""A run's load effects on its bridge: from a `simulation.Run` (a crossing's Result, or a
+traffic run of several vehicles) to `runtime.effects`.
 
 The time loop keeps, per step, the modal state `eta_i`, `eta_i'` (the run's state) and each
 axle's contact force `F_c<k>` (N, compression positive, i.e. downward on the deck) and position
-`xi_<k>` (m). Mode i's equation is `N_i eta_i'' + C_i eta_i' + Pi_i eta_i = Q_i` with the
-vehicles' modal load `Q_i = -sum_k F_ck phi_i(xi_k)` (the contact force presses the deck down
-at its axle, MODEL.md 'Loads and equations of motion'), which gives `eta_i''` at every step.
+`xi_<k>` (m), every vehicle's axles together (`Run.axles`). Mode i's equation is
+`N_i eta_i'' + C_i eta_i' + Pi_i eta_i = Q_i` with the vehicles' modal load
+`Q_i = -sum_k F_ck phi_i(xi_k)` (the contact force presses the deck down at its axle, MODEL.md
+'Loads and equations of motion'), which gives `eta_i''` at every step. The static crawl is
+every axle's static load at its position at each time, summed over the axles of all vehicles:
+the static response is linear, so that is the superposition of each vehicle's crawl.
 
 The modes keep the run's normalisation: the analytic beam's `phi_i = sqrt(2/L) sin(i pi x/L)`
 with `N_i = mu` (effects.SimplySupportedModes, "paper"), an FE bridge's mass-normalised modes
@@ -26,7 +30,7 @@ from runtime.effects import Effects, History, Sections, Series, SimplySupportedM
 from runtime.engine import bridge_state_names
 from runtime.model import Model
 from runtime.params import InputError
-from runtime.simulation import Result, prepare
+from runtime.simulation import Result, Run, prepare
 from runtime.sweep import run_cases
 
 LOAD_BLOCK = 2_000       # load positions per FE static solve: it holds 2 x nodes x loads
@@ -79,11 +83,20 @@ class _Static:
         return answer
 
 
-def _analytic(result: Result) -> bool:
+def deck_of(run: Run, bridge: Bridge | None = None) -> Bridge:
+    """The run's bridge as a description: the FE `bridge` given, or the analytic beam its
+    modes were built of (their description holds its L, E, I, mu, c)."""
+    if bridge is None and run.bridge.tabulated:
+        raise InputError(f"this run is on the FE bridge {run.bridge.description.get('name')}: "
+                         "give that bridge")
+    return deck(run.bridge.description, bridge)
+
+
+def _analytic(result: Run) -> bool:
     return not result.bridge.tabulated
 
 
-def modes_of(result: Result, bridge: Bridge) -> SimplySupportedModes | Modes:
+def modes_of(result: Run, bridge: Bridge) -> SimplySupportedModes | Modes:
     """The modes of `result`'s run with `runtime.effects`' interface, in the run's own
     normalisation: refused if `bridge` is not the one the run used."""
     n = result.bridge.n_modes
@@ -109,21 +122,22 @@ def static_source(bridge: Bridge, n: int) -> _Static:
     return _Static(bridge)
 
 
-def sections_of(result: Result, bridge: Bridge, at=None) -> Sections:
+def sections_of(result: Run, bridge: Bridge, at=None) -> Sections:
     """Sections at `at` (m; default effects.default_sections) with the exact static source."""
     x = effects.default_sections(bridge) if at is None else at
     modes = modes_of(result, bridge)
     return Sections(modes, x, static=static_source(bridge, modes.n))
 
 
-def axle_series(result: Result) -> tuple[np.ndarray, np.ndarray]:
-    """F (steps, axles; N, downward on the deck) and xi (steps, axles; m)."""
-    contacts = result.model.contacts
-    return (np.column_stack([result.series(f"F_c{k}") for k in contacts]),
-            np.column_stack([result.series(f"xi_{k}") for k in contacts]))
+def axle_series(result: Run) -> tuple[np.ndarray, np.ndarray]:
+    """F (steps, axles; N, downward on the deck) and xi (steps, axles; m), every vehicle's
+    axles in `Run.axles` order."""
+    axles = result.axles()
+    return (np.column_stack([result.series(a.force) for a in axles]),
+            np.column_stack([result.series(a.position) for a in axles]))
 
 
-def history(result: Result, modes: SimplySupportedModes | Modes) -> History:
+def history(result: Run, modes: SimplySupportedModes | Modes) -> History:
     """What `runtime.effects` needs of a run that kept its series; `eta''` from each mode's
     equation with `Q_i = -sum_k F_ck phi_i(xi_k)`."""
     n, b = result.bridge.n_modes, result.bridge
@@ -137,14 +151,14 @@ def history(result: Result, modes: SimplySupportedModes | Modes) -> History:
     return History(result.t, eta, eta_dd, F, xi)
 
 
-def static_loads(result: Result) -> np.ndarray:
-    """Each axle's static load f_c<k> (N, downward), contact order."""
-    return np.array([result.constants[f"f_c{k}"] for k in result.model.contacts])
+def static_loads(result: Run) -> np.ndarray:
+    """Each axle's static load f_c<k> (N, downward), in `Run.axles` order."""
+    return np.array([a.static for a in result.axles()])
 
 
-def is_train(result: Result) -> bool:
-    """A vehicle without degrees of freedom: every contact is a bare moving force."""
-    return not result.model.manifest.vehicle_coordinates
+def is_train(result: Run) -> bool:
+    """Vehicles without degrees of freedom: every contact is a bare moving force."""
+    return not any(m.manifest.vehicle_coordinates for m in result.models)
 
 
 def _rows(steps: int, columns: int):
@@ -217,7 +231,7 @@ def _merged(earlier: dict | None, later: dict) -> dict:
 
 @dataclass(frozen=True)
 class Analysis:
-    """A crossing's load effects: at the sections (`effects`, `static`), the envelopes, the
+    """A run's load effects: at the sections (`effects`, `static`), the envelopes, the
     grid profiles, the modes needed and, for a train, the deck-acceleration check."""
 
     sections: Sections
@@ -238,11 +252,12 @@ def deck_acceleration(grid: Sections, h: History, track: str) -> dict:
         return {"checked": False, "track": track, "reason": str(err)}
 
 
-def analyse(result: Result, bridge: Bridge | None = None, at=None,
+def analyse(result: Run, bridge: Bridge | None = None, at=None,
             track: str = "ballasted") -> Analysis:
-    """Every load effect of a run that kept its series. `bridge`: the FE bridge of the run
-    (None: the analytic beam); `at`: sections (m); `track`: of the EN 1990 check."""
-    described = deck(result.params, bridge)
+    """Every load effect of a run that kept its series, one vehicle or several. `bridge`:
+    the FE bridge of the run (None: the analytic beam); `at`: sections (m); `track`: of the
+    EN 1990 check."""
+    described = deck_of(result, bridge)
     sections = sections_of(result, described, at)
     h = history(result, sections.modes)
     grid = Sections(sections.modes, effects.default_grid(sections.modes), sections.static)
@@ -287,10 +302,10 @@ def summary(analysis: Analysis) -> dict:
     return out
 
 
-def daf_at_mid_span(result: Result, bridge: Bridge | None = None) -> dict[str, float | None]:
+def daf_at_mid_span(result: Run, bridge: Bridge | None = None) -> dict[str, float | None]:
     """`DAF_w_mid`, `DAF_M_mid`: DAF of w and M at the middle of the first span (None where
     the static effect vanishes), from a run that kept its series."""
-    described = deck(result.params, bridge)
+    described = deck_of(result, bridge)
     sections = sections_of(result, described, [mid_span(described)])
     h = history(result, sections.modes)
     dynamic = effects.section_effects(sections, h).corrected
@@ -299,12 +314,12 @@ def daf_at_mid_span(result: Result, bridge: Bridge | None = None) -> dict[str, f
     return {f"DAF_{name}_mid": ratios[name]["DAF"] for name in DAF_NAMES}
 
 
-def first_frequency_hz(result: Result) -> float:
+def first_frequency_hz(result: Run) -> float:
     """The run's bridge's fundamental frequency f_1 (Hz)."""
     return float(result.bridge.omega[0]) / (2 * math.pi)
 
 
-def resonance(result: Result, coach: float, orders: int = 4) -> dict:
+def resonance(result: Run, coach: float, orders: int = 4) -> dict:
     """EN 1991-2 Eq. (6.9) resonance speeds of a train with coach length `coach` (m) on the
     run's bridge: {"f1_hz", "D", "speeds"} (Hz, m, m/s)."""
     f1 = first_frequency_hz(result)

@@ -347,14 +347,15 @@ def write_crossing(args, result, bridge, at, extra: dict) -> int:
     if args.del_m is not None:
         loads = component_loads.write(result, args.out, component_loads.parse_slopes(args.del_m))
         written += ["loads.json", "load_spectra.csv"]
+    title = effects_title(crossing_heading(result), analysis)
     figures = [] if args.no_plots else [
         *plotting().simulation_figures(result, args.out),
-        *plotting().effect_figures(analysis, args.out, effects_title(result, analysis))]
+        *plotting().effect_figures(analysis, args.out, title)]
     if loads is not None and not args.no_plots:
         figures.append(args.out / "load_spectra.png")
-        plotting().load_spectra_figure(loads, figures[-1], effects_title(result, analysis))
+        plotting().load_spectra_figure(loads, figures[-1], title)
     if args.spectrum is not None:
-        written += write_spectra(args, result, figures, effects_title(result, analysis))
+        written += write_spectra(args, result, figures, title)
     print(peak_table(result, analysis))
     if analysis.acceleration is not None:
         print(acceleration_line(analysis.acceleration))
@@ -395,11 +396,15 @@ def lift_off_line(contact: str, flown: dict) -> str:
             f"{flown['longest']:.4f} s")
 
 
-def effects_title(result, analysis) -> str:
-    """The load-effect figures' title: vehicle, bridge, speed, modes."""
-    bridge = analysis.bridge.title or analysis.bridge.name
+def crossing_heading(result) -> str:
+    """A crossing in a line: vehicle, speed, modes."""
     return (f"{result.model.manifest.title}, v = {result.params['v'] * 3.6:.1f} km/h, "
-            f"n = {result.bridge.n_modes}\n{bridge}")
+            f"n = {result.bridge.n_modes}")
+
+
+def effects_title(heading: str, analysis) -> str:
+    """The load-effect figures' title: the run's `heading`, then the bridge."""
+    return f"{heading}\n{analysis.bridge.title or analysis.bridge.name}"
 
 
 def acceleration_line(check: dict) -> str:
@@ -414,8 +419,9 @@ def acceleration_line(check: dict) -> str:
 
 
 def cmd_scenario(args) -> int:
-    """`vbi simulate --scenario FILE`: traffic; one vehicle gives today's files."""
-    from runtime import report, traffic
+    """`vbi simulate --scenario FILE`: traffic; one vehicle gives today's files, several the
+    same bridge load effects (at `--at`) beside every vehicle's columns."""
+    from runtime import bridge_effects, traffic
     from runtime.bridge import load as load_bridge
 
     scenario = traffic.read_scenario(args.scenario, args.modes, args.duration)
@@ -427,6 +433,9 @@ def cmd_scenario(args) -> int:
     options = {"modes": args.modes, "dt": args.dt, "after": args.after,
                "convective": not args.no_convective}
     planned = traffic.plan(scenario, **options)
+    bridge = None if scenario.bridge is None else load_bridge(scenario.bridge)
+    at = parse_sections(args.at)
+    bridge_effects.check_sections(planned.case.bridge.description, bridge, at)
     choice = choice_from_args(args)
     extra = {"scenario": str(args.scenario)}
     if choice is not None:
@@ -437,18 +446,33 @@ def cmd_scenario(args) -> int:
         extra["road"] = {**choice.metadata(), "seed": seed}
     done = traffic.run(planned, args.engine)
     if len(scenario.vehicles) == 1:
-        bridge = None if scenario.bridge is None else load_bridge(scenario.bridge)
-        return write_crossing(args, traffic.as_result(done), bridge, None, extra)
-    report.write_traffic(done, args.out, extra)
-    figures = [] if args.no_plots else plotting().traffic_figures(done, args.out)
-    print(traffic_table(done))
+        return write_crossing(args, traffic.as_result(done), bridge, at, extra)
+    return write_traffic(args, done, bridge, at, extra)
+
+
+def write_traffic(args, done, bridge, at, extra: dict) -> int:
+    """The files, figures and printed peaks of a traffic run, its bridge's effects included
+    as a crossing's."""
+    from runtime import bridge_effects, report
+
+    analysis = bridge_effects.analyse(done, bridge, at)
+    report.write_simulation(done, args.out, extra, analysis)
+    names = ", ".join(entry.vehicle for entry in done.traffic.scenario.vehicles)
+    title = effects_title(f"{len(done.models)} vehicles ({names}), n = {done.bridge.n_modes}",
+                          analysis)
+    figures = [] if args.no_plots else [*plotting().traffic_figures(done, args.out),
+                                        *plotting().effect_figures(analysis, args.out, title)]
+    print(traffic_table(done, analysis))
+    if analysis.acceleration is not None:
+        print(acceleration_line(analysis.acceleration))
     print(f"wrote {args.out}/timeseries.csv, summary.json"
           + "".join(f", {f.name}" for f in figures))
     return 0
 
 
-def traffic_table(done) -> str:
-    """Each vehicle's peak contact forces, and the bridge's deflection."""
+def traffic_table(done, analysis=None) -> str:
+    """Each vehicle's peak contact forces, and the bridge's deflection; with a
+    runtime.bridge_effects.Analysis, each section's effects too."""
     from runtime.engine import prefixed
 
     case = done.traffic.case
@@ -462,6 +486,8 @@ def traffic_table(done) -> str:
             lines.append(f"{prefixed(case, k, name):<10} {p['min']:12.6g} {p['max']:12.6g}  N")
     for name in case.bridge.outputs:
         lines.append(f"{name:<10} {peaks[name]['min']:12.6g} {peaks[name]['max']:12.6g}  m")
+    if analysis is not None:
+        lines += section_lines(analysis)
     return "\n".join(lines)
 
 

@@ -5,7 +5,7 @@ do; it goes through RULES, in this order (the command; the options, each refused
 without which others, any one):
 
 - simulate, sweep: --vehicle, --speed, --approach, --set, --params and --bridge with --scenario
-- simulate, sweep: --at and --lift-off with --scenario
+- simulate, sweep: --lift-off with --scenario
 - sweep: --no-convective and --engine with --scenario
 - sweep: --road, --road-gd, --road-file and --seeds with --scenario
 - sweep: --comfort, --keep-series and --daf with --scenario
@@ -95,7 +95,7 @@ RULES = (
     Rule(ONE, ("--vehicle", "--speed", "--approach", "--set", "--params", "--bridge"), "with",
          ("--scenario",), "the scenario file gives the vehicles, their starts and speeds, "
          "their parameters (set = {...}) and the bridge (bridge = ...)"),
-    Rule(ONE, ("--at", "--lift-off"), "with", ("--scenario",), "it is for one vehicle"),
+    Rule(ONE, ("--lift-off",), "with", ("--scenario",), "it is for one vehicle"),
     Rule(("sweep",), ("--no-convective", "--engine"), "with", ("--scenario",),
          "a traffic sweep runs the C engine with the convective terms"),
     Rule(("sweep",), ("--road", "--road-gd", "--road-file", "--seeds"), "with", ("--scenario",),

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 
 from runtime.files import write_atomic
 from runtime.manifest import Manifest, Output
-from runtime.simulation import Result
+from runtime.simulation import Result, Run
 
 # The panel of each kind of force.
 FORCE_PANELS = {"contact_force": "contact force", "suspension_force": "axle force",
@@ -32,7 +32,7 @@ def _unit(unit: str) -> str:
     return unit.replace("^2", "²")
 
 
-def _panels(result: Result, rows: list[tuple[str, list[str]]], title: str, path: Path) -> None:
+def _panels(result: Run, rows: list[tuple[str, list[str]]], title: str, path: Path) -> None:
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 2.6 * len(rows)), sharex=True,
                              squeeze=False)
     for ax, (label, names) in zip(axes[:, 0], rows, strict=True):

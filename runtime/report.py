@@ -1,6 +1,8 @@
 """Files a run leaves behind: `timeseries.csv`, `summary.json`, `sweep.csv`, `sweep.json`,
 each written whole or not at all (runtime.files). What goes into them follows the kind of each
-output (runtime.manifest), in the manifest's order.
+output (runtime.manifest), in the manifest's order. A crossing (simulation.Result) and a
+traffic run (traffic.TrafficResult) are written by the same `write_simulation`: their own
+columns and summary entries, then the bridge's load effects (runtime.bridge_effects) alike.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from runtime import bridge_effects, ride
 from runtime.engine import modal_names, prefixed
 from runtime.files import csv_text, json_text, rows_csv, write_atomic, write_atomic_stream
 from runtime.manifest import ACCELERATIONS, FORCE_KINDS, Output
-from runtime.simulation import Result, constants
+from runtime.model import Model
+from runtime.simulation import Result, Run, constants
 from runtime.traffic import TrafficResult
 
 # What a sweep row keeps of the peaks of each kind of output, in this order (`absmax`: the
@@ -41,9 +44,12 @@ def front_contact(result: Result) -> str:
     return max(result.model.contacts, key=lambda k: result.constants[f"offset_{k}"])
 
 
-def timeseries_columns(result: Result) -> list[str]:
-    """`t, x_front`, the coordinates, the body's velocity and acceleration, the deflection,
-    the forces and the on-bridge flags (MODEL.md names)."""
+def timeseries_columns(result: Result | TrafficResult) -> list[str]:
+    """A crossing's `t, x_front`, the coordinates, the body's velocity and acceleration, the
+    deflection, the forces and the on-bridge flags (MODEL.md names); a traffic run's
+    traffic_columns."""
+    if isinstance(result, TrafficResult):
+        return traffic_columns(result)
     m = result.model.manifest
     rates = m.velocities_of(m.names_of("displacement"))
     return ["t", "x_front", *m.coordinates, *rates, *result.names_of(*ACCELERATIONS),
@@ -67,17 +73,31 @@ def csv_blocks(columns: list[str], data: list[np.ndarray], whole: list[bool]) ->
         yield buffer.getvalue().encode()
 
 
-def timeseries_blocks(result: Result,
+def _column(result: Result | TrafficResult, name: str) -> np.ndarray:
+    """A column of timeseries_columns over time; `x_front` is the front axle's position."""
+    if name == "t":
+        return result.t
+    if name == "x_front":
+        return result.series(f"xi_{front_contact(result)}")
+    return result.series(name)
+
+
+def _flags(result: Run, columns: list[str]) -> list[bool]:
+    """Which columns are on-bridge flags (a vehicle's outputs, `<k>.` prefixed among
+    several), written as whole numbers."""
+    flags = {name for m in result.models for name in m.manifest.names_of("flag")}
+    return [column.rsplit(".", 1)[-1] in flags for column in columns]
+
+
+def timeseries_blocks(result: Result | TrafficResult,
                       added: dict[str, np.ndarray] | None = None) -> Iterator[bytes]:
     """The run's columns (timeseries_columns), then any `added` ones (name -> series), as
     CSV blocks (csv_blocks)."""
     own = timeseries_columns(result)
-    columns = [*own, *(added or {})]
-    data = [result.t, result.series(f"xi_{front_contact(result)}")]
-    data += [result.series(name) for name in own[2:]]
-    flags = set(result.names_of("flag"))
-    return csv_blocks(columns, [*data, *(added or {}).values()],
-                      [name in flags for name in columns])
+    added = added or {}
+    columns = [*own, *added]
+    return csv_blocks(columns, [*(_column(result, name) for name in own), *added.values()],
+                      _flags(result, columns))
 
 
 def timeseries(result: Result, added: dict[str, np.ndarray] | None = None) -> str:
@@ -111,11 +131,19 @@ def contact(result: Result) -> dict:
                                  "would-be force is below zero (docs/LIFTOFF.md)"}
 
 
-def summary(result: Result) -> dict:
+def static_axle_loads(model: Model, consts: dict[str, float]) -> dict[str, float]:
+    """Each contact's static load by its name `f_c<k>` (N), from a vehicle's constants."""
+    return {o.static: consts[o.static] for o in model.manifest.outputs_of("contact_force")}
+
+
+def summary(result: Result | TrafficResult) -> dict:
+    """summary.json without the bridge's load effects, the metadata last: a crossing's peaks,
+    static axle loads, contact and comfort; a traffic run's traffic_summary."""
+    if isinstance(result, TrafficResult):
+        return traffic_summary(result)
     peaks = result.peaks()
-    contacts = result.outputs_of("contact_force")
     return {"peaks": {o.name: peaks[o.name] for o in peaked(result)},
-            "static_axle_loads": {o.static: result.constants[o.static] for o in contacts},
+            "static_axle_loads": static_axle_loads(result.model, result.constants),
             **contact(result),
             "comfort": ride.summary(result),
             "metadata": metadata(result)}
@@ -148,19 +176,20 @@ def sweep_row(result: Result, varied: str) -> dict[str, float]:
     return row
 
 
-def write_simulation(result: Result, out: Path, extra: dict | None = None,
+def write_simulation(result: Result | TrafficResult, out: Path, extra: dict | None = None,
                      analysis: bridge_effects.Analysis | None = None) -> None:
-    """`extra` (e.g. the road's description) joins the summary's metadata; the load effects
-    of `analysis` (runtime.bridge_effects) join the summary and, as `w@<x>`, `M@<x>`, `V@<x>`,
-    `a@<x>` after the run's own columns, the time series."""
+    """`timeseries.csv` and `summary.json` of a crossing or a traffic run. `extra` (e.g. the
+    road's description) joins the summary's metadata; the load effects of `analysis`
+    (runtime.bridge_effects) join the summary before the metadata and, as `w@<x>`, `M@<x>`,
+    `V@<x>`, `a@<x>` after the run's own columns, the time series."""
     data = summary(result)
-    data["metadata"].update(extra or {})
+    metadata = data.pop("metadata")
+    metadata.update(extra or {})
     added = None
     if analysis is not None:
-        metadata = data.pop("metadata")
         data.update(bridge_effects.summary(analysis))
-        data["metadata"] = metadata
         added = bridge_effects.columns(analysis)
+    data["metadata"] = metadata
     text = json_text(data)  # before any file: a summary that cannot be made leaves none
     write_atomic_stream(out / "timeseries.csv", timeseries_blocks(result, added))
     write_atomic(out / "summary.json", text)
@@ -203,7 +232,6 @@ def traffic_vehicle(done: TrafficResult, k: int) -> dict:
     t = done.t
     on_bridge = {o.name: _extremes(t[on], done.series(name(o.name))[on]) for o in outputs} \
         if on.any() else {}
-    consts = constants(model, vehicle.p)
     losses = []
     for c in model.contacts:
         force = done.series(name(f"F_c{c}"))
@@ -218,12 +246,12 @@ def traffic_vehicle(done: TrafficResult, k: int) -> dict:
             "parameters": {n: traffic.values[k][n] for n in model.parameter_names},
             "peaks": {o.name: _extremes(t, done.series(name(o.name))) for o in outputs},
             "peaks_on_bridge": on_bridge,
-            "static_axle_loads": {o.static: consts[o.static]
-                                  for o in model.manifest.outputs_of("contact_force")},
+            "static_axle_loads": static_axle_loads(model, constants(model, vehicle.p)),
             "contact_loss": losses}
 
 
 def traffic_summary(done: TrafficResult) -> dict:
+    """Each vehicle (traffic_vehicle), the bridge's peaks and description, the metadata."""
     traffic = done.traffic
     bridge = traffic.case.bridge
     return {"vehicles": [traffic_vehicle(done, k) for k in range(len(traffic.models))],
@@ -249,19 +277,3 @@ def traffic_columns(done: TrafficResult) -> list[str]:
         columns += [prefixed(case, k, n) for n in names]
     columns += modal_names(case.bridge.n_modes)
     return columns + list(case.bridge.outputs)
-
-
-def traffic_blocks(done: TrafficResult) -> Iterator[bytes]:
-    """The traffic run's columns (traffic_columns) as CSV blocks (csv_blocks), the vehicles'
-    on-bridge flags as integers."""
-    columns = traffic_columns(done)
-    flags = [c.rsplit(".", 1)[-1].startswith("on_") for c in columns]
-    return csv_blocks(columns, [done.t, *(done.series(c) for c in columns[1:])], flags)
-
-
-def write_traffic(done: TrafficResult, out: Path, extra: dict | None = None) -> None:
-    data = traffic_summary(done)
-    data["metadata"].update(extra or {})
-    text = json_text(data)  # before any file: a summary that cannot be made leaves none
-    write_atomic_stream(out / "timeseries.csv", traffic_blocks(done))
-    write_atomic(out / "summary.json", text)

@@ -16,6 +16,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Protocol
 
 import numpy as np
 
@@ -52,9 +53,45 @@ class Crossing:
     events: tuple[float, ...] = ()   # a wheel enters or leaves the bridge (s), ascending
 
 
+@dataclass(frozen=True)
+class Axle:
+    """One axle of a run as its bridge feels it: the columns of its contact force (N,
+    compression positive, i.e. downward on the deck) and of its position (m, bridge
+    coordinate), and its static load (N, downward)."""
+
+    force: str
+    position: str
+    static: float
+
+
+class Run(Protocol):
+    """What every run has, one vehicle (a crossing's Result) or several
+    (runtime.traffic.TrafficResult): its time step (s), its steps' times (s), its bridge's
+    modes, its vehicles' models, its columns by name (SI) and every axle of every vehicle,
+    the vehicles in run order. The bridge's load effects (runtime.bridge_effects) and the
+    files (runtime.report) work from this."""
+
+    @property
+    def dt(self) -> float: ...
+
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def bridge(self) -> BridgeModes: ...
+
+    @property
+    def models(self) -> tuple[Model, ...]: ...
+
+    def series(self, name: str) -> np.ndarray: ...
+
+    def axles(self) -> list[Axle]: ...
+
+
 @dataclass
 class Result:
-    """A crossing: series (if kept), peaks of every output, static loads, contact losses."""
+    """A crossing: series (if kept), peaks of every output, static loads, contact losses.
+    A Run of one vehicle."""
 
     model: Model
     params: dict[str, float]
@@ -96,6 +133,16 @@ class Result:
     def output_names(self) -> list[str]:
         """Every output column: `outputs`, then each comfort channel's a_w (m/s^2)."""
         return [*(o.name for o in self.outputs), *(c.output for c in self.channels)]
+
+    @property
+    def models(self) -> tuple[Model, ...]:
+        """The one vehicle's model."""
+        return (self.model,)
+
+    def axles(self) -> list[Axle]:
+        """Its axles in contact order, with the static loads `f_c<k>` (N)."""
+        return [Axle(f"F_c{k}", f"xi_{k}", self.constants[f"f_c{k}"])
+                for k in self.model.contacts]
 
     def series(self, name: str) -> np.ndarray:
         """A state or output column over time (SI)."""

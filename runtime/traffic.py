@@ -17,12 +17,14 @@ import numpy as np
 from runtime import budget, defaults, engine, motion, native, ride
 from runtime.bridge import Bridge, load
 from runtime.engine import Case, Integration, VehicleRun
+from runtime.modal import BridgeModes
 from runtime.model import Model
 from runtime.params import InputError, crossing_parameters, resolve, vector
 from runtime.provision import model_for
 from runtime.road import SampledRoad
 from runtime.scenario import Scenario, read
 from runtime.simulation import (
+    Axle,
     Crossing,
     Result,
     available_engine,
@@ -138,14 +140,39 @@ def check_stability(traffic: Traffic) -> None:
 
 @dataclass
 class TrafficResult:
+    """A scenario's run: a simulation.Run of its vehicles, each one's columns prefixed `<k>.`
+    among several (runtime.engine.prefixed), the bridge's as for one vehicle."""
+
     traffic: Traffic
     engine: str
     integration: Integration
     compute_seconds: float
 
     @property
+    def dt(self) -> float:
+        return self.traffic.dt
+
+    @property
     def t(self) -> np.ndarray:
         return self.traffic.dt * np.arange(self.traffic.case.n_steps + 1)
+
+    @property
+    def bridge(self) -> BridgeModes:
+        return self.traffic.case.bridge
+
+    @property
+    def models(self) -> tuple[Model, ...]:
+        return self.traffic.models
+
+    def axles(self) -> list[Axle]:
+        """Every vehicle's axles, vehicle by vehicle in contact order, with their static
+        loads `f_c<k>` (N)."""
+        case, out = self.traffic.case, []
+        for k, vehicle in enumerate(case.vehicles):
+            consts = constants(vehicle.model, vehicle.p)
+            out += [Axle(engine.prefixed(case, k, f"F_c{c}"), engine.prefixed(case, k, f"xi_{c}"),
+                         consts[f"f_c{c}"]) for c in vehicle.model.contacts]
+        return out
 
     def series(self, name: str) -> np.ndarray:
         case = self.traffic.case

@@ -153,7 +153,7 @@ def whole_csv(done: traffic.TrafficResult, columns: list[str]) -> bytes:
 def test_a_streamed_traffic_csv_holds_the_bytes_of_the_whole_table(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "BLOCK_VALUES", 64)   # many blocks, one of them partial
     done = traffic_run(tmp_path, 0.5)
-    report.write_traffic(done, tmp_path / "o")
+    report.write_simulation(done, tmp_path / "o")
     written = (tmp_path / "o" / "timeseries.csv").read_bytes()
     columns = written.split(b"\n", 1)[0].decode().split(",")
     assert "1.F_c1" in columns and "2.on_1" in columns and "eta_1" in columns
@@ -165,7 +165,7 @@ def test_a_traffic_csv_is_written_in_bounded_memory(tmp_path, monkeypatch):
     done = traffic_run(tmp_path, 3.0)                 # 3000 rows of 24 columns
     tracemalloc.start()
     try:
-        report.write_traffic(done, tmp_path / "o")
+        report.write_simulation(done, tmp_path / "o")
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

@@ -30,7 +30,6 @@ REFUSED = [
      "--set", "--scenario"),
     (["simulate", "--scenario", f"{EXAMPLES}/meeting.toml", "--bridge", "twospan"],
      "--bridge", "--scenario"),
-    (["simulate", "--scenario", f"{EXAMPLES}/meeting.toml", "--at", "10"], "--at", "--scenario"),
     (["sweep", "--scenario", f"{EXAMPLES}/two_trucks.toml", "--lift-off"],
      "--lift-off", "--scenario"),
     (["sweep", "--scenario", f"{EXAMPLES}/two_trucks.toml", "--params", "p.toml"],

@@ -291,7 +291,8 @@ def meeting(tmp_path_factory):
 def test_a_traffic_run_writes_each_vehicle_and_the_bridge(meeting):
     """docs/examples/meeting.toml: each vehicle's columns prefixed `k.`, its axles where its
     motion puts them, w_mid the modal sum at midspan, each vehicle's static axle loads adding
-    up to its weight, its peaks those of its columns, and the figures."""
+    up to its weight, its peaks those of its columns, the bridge's load effects at mid-span
+    (the default section) as a crossing's, and the figures."""
     out, series, summary = meeting
     t = series["t"]
     np.testing.assert_allclose(series["1.xi_1"], 20.0 * t, rtol=0, atol=1e-9)
@@ -314,8 +315,18 @@ def test_a_traffic_run_writes_each_vehicle_and_the_bridge(meeting):
             assert peak["min"] == series[f"{k}.{name}"].min()
     assert summary["bridge"]["peaks"]["w_mid"]["min"] == series["w_mid"].min()
     assert t[-1] == pytest.approx((L + 4.0) / 20.0)
+    assert {"sections", "envelopes", "static", "daf", "modes_needed", "load_effects"} \
+        <= set(summary)
+    assert list(summary)[-1] == "metadata" and list(summary["sections"]) == ["50"]
+    effects = [f"{name}@50" for name in ("w", "M", "V", "a")]
+    assert list(series)[-len(effects):] == effects
+    for name in effects:
+        assert summary["sections"]["50"][name[0]]["max"] == series[name].max()
+    # the static correction adds the modes past the 4th: a fraction of a percent at mid-span
+    assert_same(series["w@50"], series["w_mid"], 1e-2, "w@50 against w_mid")
     assert {p.name for p in out.iterdir()} - {LISTING} == {"timeseries.csv", "summary.json",
-                                                           "forces.png", "deflection.png"}
+                                                           "forces.png", "deflection.png",
+                                                           "envelopes.png", "moment_xt.png"}
 
 
 @pytest.mark.parametrize(("example", "vehicles"), [("meeting.toml", ["truck2", "half6"]),
