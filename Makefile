@@ -21,10 +21,12 @@ run: setup
 
 test: setup
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports --no-logo --no-cache
 	$(BIN)/python -m pytest -q
 
 lint: setup
 	$(BIN)/ruff check .
+	$(BIN)/lint-imports --no-logo --no-cache
 
 # Speed against a hand-written C baseline and SciPy (writes bench.json). BENCH_ARGS, e.g.
 # --derive cached (reuse derived models), --derive skip, --modes 4,20, --repeat 1.

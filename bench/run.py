@@ -31,8 +31,8 @@ import numpy as np
 from bench import agree, baseline_scipy, bridges, cluster, traffic, vehicles
 from bench import lanes as lanes_bench
 from bench import route as route_bench
+from contract.manifest import Manifest
 from runtime import native
-from runtime.manifest import Manifest
 from runtime.model import cache_root
 from runtime.provision import model_for
 

@@ -27,6 +27,8 @@ from contextlib import contextmanager
 from importlib.metadata import version
 from pathlib import Path
 
+from contract.manifest import COMMITTED_MODES, Files, Function, Manifest, rate_of
+from contract.manifest import Parameter as ManifestParameter
 from derive import emit, energies, lagrange, latex, outputs, statics
 from derive.description import (
     KINDS,
@@ -37,15 +39,12 @@ from derive.description import (
     run_parameters,
 )
 from derive.kinematics import vehicle_coordinates
-from runtime import defaults
-from runtime.manifest import Files, Function, Manifest, rate_of
-from runtime.manifest import Parameter as ManifestParameter
 
 log = logging.getLogger("vbi.derive")
 HERE = Path(__file__).parent
 GENERATED = HERE.parent / "generated"
 DEFAULT_MODELS = ("half4", "half6", "quarter", "truck2", "truck3", "truck5", "truck5g", "railcar")
-DEFAULT_MODES = defaults.MODES
+DEFAULT_MODES = COMMITTED_MODES
 # The most a derivation may take, checked before it starts, each raised by an environment
 # variable: its coordinates (the vehicle's and the modes: an equation each) and its contacts
 # (each a modal sum in every equation). A 50-axle train in 30 modes takes about a minute.
@@ -109,8 +108,11 @@ def versions() -> dict[str, str]:
 def code_version() -> str:
     """Hash of the derivation code and the libraries it runs on."""
     digest = hashlib.sha256(json.dumps(versions(), sort_keys=True).encode())
-    # formats/ reads the description (its expressions become the equations): part of the code
-    for path in sorted(HERE.glob("*.py")) + sorted((HERE.parent / "formats").glob("*.py")):
+    # formats/ reads the description (its expressions become the equations) and contract/
+    # writes the manifest: part of the code
+    for path in [*sorted(HERE.glob("*.py")),
+                 *(p for folder in ("formats", "contract")
+                   for p in sorted((HERE.parent / folder).glob("*.py")))]:
         digest.update(f"{path.parent.name}/{path.name}".encode() + path.read_bytes())
     return digest.hexdigest()[:16]
 

@@ -1,6 +1,6 @@
 """Stage 4, the vehicle's reported quantities as expressions (MODEL.md, Eq. 8, 9): contact
 forces (`touch_k P_k`, zero while a wheel flies), link and seat forces, body motion, axle
-positions and on-bridge flags, each with its unit and kind (runtime.manifest.OUTPUT_UNITS).
+positions and on-bridge flags, each with its unit and kind (contract.manifest.OUTPUT_UNITS).
 The bridge's deflections, moments and accelerations come from its modes at run time, not
 from the vehicle's model.
 
@@ -14,6 +14,7 @@ from collections import Counter
 
 import sympy as sp
 
+from contract.manifest import Output
 from derive.components import Travel, travel
 from derive.description import Link, Vehicle
 from derive.energies import contact_height
@@ -22,7 +23,6 @@ from derive.lagrange import Equation
 from derive.statics import Statics
 from derive.symbols import on_bridge, touching
 from derive.system import System
-from runtime.manifest import Output
 
 
 class Reported(dict[str, sp.Expr]):

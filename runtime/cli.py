@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from contract.manifest import FORCE_KINDS, ManifestError
 from runtime import (
     budget,
     component_loads,
@@ -34,7 +35,6 @@ from runtime.chunks import Failure
 from runtime.engine import NonFiniteStateError
 from runtime.files import WriteError
 from runtime.liftoff import ChatterError
-from runtime.manifest import FORCE_KINDS, ManifestError
 from runtime.model import Model
 from runtime.provision import model_for
 from runtime.road import BAND, Spectrum, harmonic_profile, spectrum_for, write_profile

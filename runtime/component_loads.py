@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
+from contract.manifest import FORCE_KINDS
 from runtime import fatigue
 from runtime.files import csv_text, json_text, write_atomic
-from runtime.manifest import FORCE_KINDS
 from runtime.params import InputError
 from runtime.simulation import Result
 

@@ -1,13 +1,16 @@
 """What a run uses when nothing else is given, in one table (SI units). The command line, the
-Python API, the simulation and the roughness tools read it; so does `derive/` for the mode
-count of the committed models. The numerics follow MODEL.md ('Numerics'): fixed-step RK4 at
-dt = 1 ms, n = 4 modes, the paper's sweep over 2..70 m/s.
+Python API, the simulation and the roughness tools read it; the mode count is that of the
+committed models, which `derive/` takes from contract.manifest too. The numerics follow
+MODEL.md ('Numerics'): fixed-step RK4 at dt = 1 ms, n = 4 modes, the paper's sweep over
+2..70 m/s.
 """
 
 from __future__ import annotations
 
+from contract.manifest import COMMITTED_MODES
+
 VEHICLE = "half6"
-MODES = 4                           # bridge modes n
+MODES = COMMITTED_MODES             # bridge modes n: those of the committed models
 DT = 0.001                          # s, RK4 time step
 SPEED = 40 / 3.6                    # m/s (40 km/h)
 SWEEP_SPEEDS = (2.0, 70.0, 2.0)     # m/s: START, STOP (inclusive), STEP

@@ -19,8 +19,8 @@ from itertools import pairwise
 
 import numpy as np
 
+from contract.manifest import rate_of
 from runtime import liftoff
-from runtime.manifest import rate_of
 from runtime.modal import BridgeModes
 from runtime.model import Model
 from runtime.road import SampledRoad

@@ -1,5 +1,5 @@
 """A derived model as the runtime sees it: the folder `derive/` wrote, read through its
-manifest (runtime.manifest). No SymPy here; the serialized CasADi functions load on first use.
+manifest (contract.manifest). No SymPy here; the serialized CasADi functions load on first use.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
-from runtime.manifest import Manifest, ManifestError, Parameter
+from contract.manifest import Manifest, ManifestError, Parameter
 
 GENERATED = Path(__file__).resolve().parent.parent / "generated"
 

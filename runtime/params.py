@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from contract.manifest import Parameter
 from formats import files
 from formats.errors import InputError
-from runtime.manifest import Parameter
 from runtime.model import Model
 
 # What each parameter allows, as the manifest states it.

@@ -11,8 +11,8 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from contract.manifest import Manifest, Output
 from runtime.files import write_atomic
-from runtime.manifest import Manifest, Output
 from runtime.simulation import Result, Run
 
 # The panel of each kind of force.

@@ -8,8 +8,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from contract.manifest import ManifestError
 from formats import schema
-from runtime.manifest import ManifestError
 from runtime.model import Model, cache_root, committed, load_model, model_name
 from runtime.params import InputError
 

@@ -1,6 +1,6 @@
 """Files a run leaves behind: `timeseries.csv`, `summary.json`, `sweep.csv`, `sweep.json`,
 each written whole or not at all (runtime.files). What goes into them follows the kind of each
-output (runtime.manifest), in the manifest's order. A crossing (simulation.Result) and a
+output (contract.manifest), in the manifest's order. A crossing (simulation.Result) and a
 traffic run (traffic.TrafficResult) are written by the same `write_simulation`: their own
 columns and summary entries, then the bridge's load effects (runtime.bridge_effects) alike.
 """
@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
+from contract.manifest import ACCELERATIONS, FORCE_KINDS, Output
 from runtime import bridge_effects, ride
 from runtime.engine import modal_names, prefixed
 from runtime.files import csv_text, json_text, rows_csv, write_atomic, write_atomic_stream
-from runtime.manifest import ACCELERATIONS, FORCE_KINDS, Output
 from runtime.model import Model
 from runtime.simulation import Result, Run, constants
 from runtime.traffic import TrafficResult

@@ -27,9 +27,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from contract.manifest import FORCE_KINDS, ManifestError
 from runtime import comfort
 from runtime.engine import Filter
-from runtime.manifest import FORCE_KINDS, ManifestError
 from runtime.model import Model
 
 if TYPE_CHECKING:

@@ -28,9 +28,9 @@ from itertools import pairwise
 
 import numpy as np
 
+from contract.manifest import FORCE_KINDS
 from runtime import budget, fatigue, modal, native, ride
 from runtime.engine import Case, NonFiniteStateError, VehicleRun
-from runtime.manifest import FORCE_KINDS
 from runtime.motion import Motion, shifted, to_array
 from runtime.params import InputError, vector
 from runtime.road import SampledRoad

@@ -20,10 +20,10 @@ from typing import Protocol
 
 import numpy as np
 
+from contract.manifest import Output
 from runtime import budget, defaults, engine, liftoff, modal, native, ride
 from runtime.bridge import Bridge
 from runtime.engine import Case, VehicleRun
-from runtime.manifest import Output
 from runtime.modal import BridgeModes
 from runtime.model import Model
 from runtime.motion import Motion, Segment

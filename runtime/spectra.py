@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from runtime.manifest import ACCELERATIONS
+from contract.manifest import ACCELERATIONS
 from runtime.params import InputError
 
 if TYPE_CHECKING:

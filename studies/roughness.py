@@ -10,9 +10,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from contract.manifest import Output
 from runtime import defaults
 from runtime.files import rows_csv, write_atomic
-from runtime.manifest import Output
 from runtime.params import resolve
 from runtime.plots import save_png
 from runtime.provision import model_for

@@ -1,9 +1,11 @@
 """The data flows one way: the simulation core runs from `generated/` without SymPy or
 `derive/`, and falls back to the Python engine where there is no C compiler."""
 
+import os
 import subprocess
 import sys
 from functools import partial
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,3 +58,44 @@ def test_native_libraries_refuse_clearly_without_a_compiler(monkeypatch):
             build()
     native.engine_library.cache_clear()
     native.library.cache_clear()
+
+
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("contract", "derive", "formats", "runtime")
+
+
+def lint_imports(folder: Path) -> subprocess.CompletedProcess:
+    """`lint-imports` with the project's contracts (pyproject.toml) on the packages in
+    `folder`."""
+    command = [str(Path(sys.executable).with_name("lint-imports")), "--no-logo", "--no-cache",
+               "--config", str(ROOT / "pyproject.toml")]
+    return subprocess.run(command, cwd=folder, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(folder), "COLUMNS": "300"})
+
+
+def test_the_import_contracts_hold():
+    done = lint_imports(ROOT)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "0 broken" in done.stdout
+
+
+@pytest.mark.parametrize(("module", "line", "contract"), [
+    ("derive/symbols.py", "import runtime.model", "derive never imports the runtime"),
+    ("runtime/engine.py", "import derive.energies", "runtime imports derive only"),
+    ("formats/schema.py", "import runtime.params", "the contract and the file formats import"),
+    ("contract/manifest.py", "import formats.files",
+     "the contract and the file formats are independent"),
+])
+def test_an_import_across_the_layers_breaks_a_contract(tmp_path, module, line, contract):
+    """The same contracts on a copy of the packages with one import added across them."""
+    for package in PACKAGES:
+        for source in (ROOT / package).glob("*.py"):
+            target = tmp_path / package / source.name
+            target.parent.mkdir(exist_ok=True)
+            target.write_text(source.read_text())
+    changed = tmp_path / module
+    changed.write_text(f"{line}\n" + changed.read_text())
+    done = lint_imports(tmp_path)
+    assert done.returncode != 0
+    broken = [row for row in done.stdout.splitlines() if " BROKEN" in row]
+    assert any(row.startswith(contract) for row in broken), done.stdout

@@ -8,8 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from derive.compiler import derive_model
-from runtime.manifest import (
+from contract.manifest import (
     FORCE_KINDS,
     OUTPUT_UNITS,
     SCHEMA_VERSION,
@@ -17,6 +16,7 @@ from runtime.manifest import (
     ManifestError,
     Output,
 )
+from derive.compiler import derive_model
 from runtime.model import load_model
 from runtime.params import vector
 from runtime.provision import model_for

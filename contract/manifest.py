@@ -11,9 +11,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-from runtime.files import json_text
-
 SCHEMA_VERSION = 3
+# The mode count of the models committed under generated/, which a run takes by default
+# (runtime.defaults.MODES) and derive regenerates (make derive).
+COMMITTED_MODES = 4
 
 # Kinds of reported quantity and the SI unit each is in (MODEL.md, 'Forces reported').
 OUTPUT_UNITS = {
@@ -137,7 +138,7 @@ class Manifest:
         functions = {name: {"inputs": list(f.inputs), "outputs": list(f.outputs),
                             "instructions": f.instructions}
                      for name, f in self.functions.items()}
-        return json_text({
+        return _json_text({
             "format": SCHEMA_VERSION, "model": self.model, "vehicle": self.vehicle,
             "title": self.title, "modes": self.modes, "hash": self.hash, "body": self.body,
             "coordinates": list(self.coordinates),
@@ -181,3 +182,9 @@ class Manifest:
         except (KeyError, TypeError) as err:
             raise ManifestError(f"manifest of schema {SCHEMA_VERSION} is malformed: "
                                 f"{type(err).__name__} {err}") from None
+
+
+def _json_text(data: dict) -> str:
+    """JSON as every file of the tool holds it (runtime.files.json_text): indented by one, a
+    final line end."""
+    return json.dumps(data, indent=1) + "\n"
