@@ -108,3 +108,30 @@ def assemble(data: dict, overrides: dict[str, float] | None = None) -> Rig:
     B = np.array(B).reshape(len(B), len(reduced))
     k = np.array(k)
     return Rig(names, M, B.T @ (k[:, None] * B), B, k, spring_names, load_vec, weight)
+
+
+def beam_frequency(model, p: np.ndarray, values: dict[str, float],
+                   positions: dict[str, float]) -> float:
+    """Largest |eigenvalue| (rad/s) of [[0, I], [-M^-1 K, -M^-1 C]] from the model's matrices
+    (`vbi_mats` at parameters `p`) with contact k at `positions[k]` (m) on MODEL.md's beam,
+    moving at the run's speed, its contact data written out here: phi_i = sqrt(2/L)
+    sin(i pi x / L), zero off the deck; N = mu, C = c, Pi = EI (i pi / L)^4."""
+    L, n = values["L"], model.modes
+    data = {"u_dot": values["v"], "a_fwd": 0.0}
+    for k, x in positions.items():
+        on = float(0.0 <= x <= L)
+        data[f"xi_{k}"], data[f"on_{k}"], data[f"touch_{k}"] = x, on, 1.0
+        for i in range(1, n + 1):
+            wave = i * np.pi / L
+            data[f"phi_{i}({k})"] = on * np.sqrt(2 / L) * np.sin(wave * x)
+            data[f"dphi_{i}({k})"] = on * np.sqrt(2 / L) * wave * np.cos(wave * x)
+    s = [data[name] for name in model.manifest.contact_data]
+    i = np.arange(1, n + 1)
+    b = np.concatenate([np.full(n, values["mu"]), np.full(n, values["c"]),
+                        values["E"] * values["I"] * (i * np.pi / L) ** 4])
+    M, C, K, _ = (np.asarray(a) for a in
+                  model.function("vbi_mats")(np.zeros(2 * len(model.contacts)), p, s, b))
+    size = M.shape[0]
+    A = np.block([[np.zeros((size, size)), np.eye(size)],
+                  [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    return float(np.abs(np.linalg.eigvals(A)).max())

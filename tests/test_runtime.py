@@ -14,6 +14,7 @@ import pytest
 from runtime import bridge, engine, modal, native, params, simulation
 from runtime.engine import Case, NonFiniteStateError, VehicleRun
 from runtime.provision import model_for
+from tests import rig
 
 RK4_LIMIT = 2.78
 
@@ -357,30 +358,10 @@ def test_static_limit_of_two_vehicles_meeting(half6, quarter):
 
 
 def _highest_frequency(model, values: dict[str, float], u: float) -> float:
-    """Largest |eigenvalue| of [[0, I], [-M^-1 K, -M^-1 C]] from the model's matrices with
-    half6's centre of mass at u (m) on MODEL.md's beam, its contact data written out here:
-    phi_i = sqrt(2/L) sin(i pi x / L), zero off the deck; N = mu, C = c, Pi = EI (i pi/L)^4."""
-    L, n = values["L"], model.modes
-    data = {"u_dot": values["v"], "a_fwd": 0.0}
-    for k, offset in zip(model.contacts, half6_offsets(values), strict=True):
-        x = u + offset
-        on = float(0.0 <= x <= L)
-        data[f"xi_{k}"], data[f"on_{k}"], data[f"touch_{k}"] = x, on, 1.0
-        for i in range(1, n + 1):
-            wave = i * math.pi / L
-            data[f"phi_{i}({k})"] = on * math.sqrt(2 / L) * math.sin(wave * x)
-            data[f"dphi_{i}({k})"] = on * math.sqrt(2 / L) * wave * math.cos(wave * x)
-    s = [data[name] for name in model.manifest.contact_data]
-    i = np.arange(1, n + 1)
-    b = np.concatenate([np.full(n, values["mu"]), np.full(n, values["c"]),
-                        values["E"] * values["I"] * (i * math.pi / L) ** 4])
-    p = params.vector(model, values)
-    M, C, K, _ = (np.asarray(a) for a in
-                  model.function("vbi_mats")(np.zeros(2 * len(model.contacts)), p, s, b))
-    n = M.shape[0]
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-    return float(np.abs(np.linalg.eigvals(A)).max())
+    """The highest frequency (rad/s, tests/rig.py) with half6's centre of mass at u (m)."""
+    positions = {k: u + offset
+                 for k, offset in zip(model.contacts, half6_offsets(values), strict=True)}
+    return rig.beam_frequency(model, params.vector(model, values), values, positions)
 
 
 def test_dt_beyond_stability_is_refused_with_the_largest_dt(half6):

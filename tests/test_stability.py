@@ -19,6 +19,7 @@ from runtime import route, route_run, simulation, traffic
 from runtime.bridge import load as load_bridge
 from runtime.model import committed, load_model
 from runtime.params import InputError, resolve, vector
+from tests import rig
 
 ROOT = Path(__file__).resolve().parent.parent
 DT = 1.1e-3
@@ -41,25 +42,8 @@ def quarter():
 
 
 def hand_frequency(model, values: dict[str, float], x: float) -> float:
-    """Largest |eigenvalue| of [[0, I], [-M^-1 K, -M^-1 C]] (rad/s) with quarter's one axle
-    at x (m) at the run's speed."""
-    L, n = values["L"], model.modes
-    on = float(0.0 <= x <= L)
-    data = {"xi_1": x, "on_1": on, "touch_1": 1.0, "u_dot": values["v"], "a_fwd": 0.0}
-    for i in range(1, n + 1):
-        wave = i * math.pi / L
-        data[f"phi_{i}(1)"] = on * math.sqrt(2 / L) * math.sin(wave * x)
-        data[f"dphi_{i}(1)"] = on * math.sqrt(2 / L) * wave * math.cos(wave * x)
-    s = [data[name] for name in model.manifest.contact_data]
-    i = np.arange(1, n + 1)
-    b = np.concatenate([np.full(n, values["mu"]), np.full(n, values["c"]),
-                        values["E"] * values["I"] * (i * math.pi / L) ** 4])
-    M, C, K, _ = (np.asarray(a) for a in model.function("vbi_mats")(np.zeros(2), vector(
-        model, values), s, b))
-    size = M.shape[0]
-    A = np.block([[np.zeros((size, size)), np.eye(size)],
-                  [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-    return float(np.abs(np.linalg.eigvals(A)).max())
+    """The highest frequency (rad/s, tests/rig.py) with quarter's one axle at x (m)."""
+    return rig.beam_frequency(model, vector(model, values), values, {"1": x})
 
 
 def shown(message: str) -> tuple[float, float]:
