@@ -47,8 +47,10 @@ DEFAULT_MODELS = ("half4", "half6", "quarter", "truck2", "truck3", "truck5", "tr
 DEFAULT_MODES = COMMITTED_MODES
 # The most a derivation may take, checked before it starts, each raised by an environment
 # variable: its coordinates (the vehicle's and the modes: an equation each) and its contacts
-# (each a modal sum in every equation). A 50-axle train in 30 modes takes about a minute.
-SIZE_LIMITS = {"coordinates": ("VBI_MAX_COORDINATES", 60), "contacts": ("VBI_MAX_CONTACTS", 200)}
+# (each a modal sum in every equation). A 50-axle train in 30 modes takes about a minute,
+# half6 in 50 modes 9 s; the bench derives half6 in 100 modes (106 coordinates).
+SIZE_LIMITS = {"coordinates": ("VBI_MAX_COORDINATES", 250),
+               "contacts": ("VBI_MAX_CONTACTS", 200)}
 LOUD_SIZE = 100   # coordinates x contacts from which the stages are told on stderr
 
 
