@@ -84,19 +84,7 @@ def is_temporary(name: str) -> bool:
 
 def write_atomic(path: Path, data: str | bytes) -> None:
     """Write `data` (text as UTF-8) to `path`, creating its folder if needed."""
-    path = Path(path)
-    announce(path)
-    payload = data.encode() if isinstance(data, str) else data
-    with writing(path):
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial, fd = open_partial(path)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(payload)
-            os.replace(partial, path)
-        except BaseException:
-            partial.unlink(missing_ok=True)
-            raise
+    write_atomic_stream(path, [data.encode() if isinstance(data, str) else data])
 
 
 def write_atomic_stream(path: Path, chunks: Iterable[bytes]) -> None:
